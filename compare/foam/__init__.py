@@ -1,0 +1,5 @@
+"""Model-neutral periodic foam builder: hexagonal and Voronoi networks with one large bubble."""
+
+from .network import FoamNetwork
+
+__all__ = ["FoamNetwork"]

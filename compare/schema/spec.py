@@ -1,0 +1,92 @@
+"""Key specifications for scene files: type, default, allowed range, units, meaning."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+REQUIRED = object()  # sentinel default: the key must be given
+
+
+class SceneError(ValueError):
+    """A scene that cannot be run. The message names the key, the value and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Key:
+    """One scene key.
+
+    Parameters
+    ----------
+    kind : {"int", "float", "bool", "str", "pair"}
+        Value type; "pair" is a list of two floats.
+    default : object
+        Value used when the key is absent (``REQUIRED`` if it must be given).
+    low, high : float, optional
+        Inclusive bounds (``low_open``/``high_open`` make them strict).
+    choices : tuple of str, optional
+        Allowed values of a "str" key.
+    units : str
+        Units, written into the documentation.
+    doc : str
+        One line saying what the key means.
+    """
+
+    kind: str
+    default: Any = REQUIRED
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[str, ...] = ()
+    units: str = ""
+    doc: str = ""
+
+    def allowed(self) -> str:
+        """Human-readable description of the allowed values."""
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        parts = []
+        if self.low is not None:
+            parts.append(("> " if self.low_open else ">= ") + repr(self.low))
+        if self.high is not None:
+            parts.append(("< " if self.high_open else "<= ") + repr(self.high))
+        base = {"pair": "a list of two numbers", "bool": "true or false"}.get(self.kind, self.kind)
+        return base + (" " + " and ".join(parts) if parts else "")
+
+    def check(self, name: str, value: Any) -> Any:
+        """Return ``value`` converted to this key's type, or raise SceneError naming ``name``."""
+        bad = SceneError(f"{name} = {value!r} is not allowed: expected {self.allowed()}")
+        if self.kind == "bool":
+            if not isinstance(value, bool):
+                raise bad
+            return value
+        if self.kind == "str":
+            if not isinstance(value, str) or (self.choices and value not in self.choices):
+                raise bad
+            return value
+        if self.kind == "pair":
+            if not isinstance(value, (list, tuple)) or len(value) != 2:
+                raise bad
+            out = [self._number(name, v, bad, float) for v in value]
+            return out
+        if self.kind == "int":
+            if isinstance(value, float) and value.is_integer():
+                value = int(value)
+            return self._number(name, value, bad, int)
+        return self._number(name, value, bad, float)
+
+    def _number(self, name: str, value: Any, bad: SceneError, cast: type) -> Any:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise bad
+        if cast is int and not isinstance(value, int):
+            raise bad
+        value = cast(value)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise bad
+        if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
+            raise bad
+        if self.high is not None and (value > self.high or (self.high_open and value == self.high)):
+            raise bad
+        return value

@@ -1,0 +1,24 @@
+"""Scene section ``[vertex]``: numerical knobs of the vertex model (owned by the vertex adapter)."""
+
+from __future__ import annotations
+
+from .spec import Key
+
+VERTEX = {
+    "time_step_safety": Key(
+        "float", 0.5, low=0.0, high=1.0, low_open=True, doc="dt as a fraction of the stability limit"
+    ),
+    "max_displacement": Key(
+        "float",
+        0.1,
+        low=0.0,
+        high=1.0,
+        low_open=True,
+        units="epsilon",
+        doc="largest vertex move per step, as a fraction of epsilon",
+    ),
+    "relax_tolerance": Key(
+        "float", 1e-9, low=0.0, low_open=True, units="gamma h", doc="relaxation stops below this force"
+    ),
+    "relax_max_steps": Key("int", 200_000, low=1, doc="give up relaxing after this many steps"),
+}
