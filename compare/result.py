@@ -92,4 +92,5 @@ class ModelRun:
 
 def empty_t1_table() -> pd.DataFrame:
     """A T1-event table with the right columns and no rows."""
-    return pd.DataFrame({c: pd.Series(dtype=bool if c == "involves_lb" else float) for c in T1_COLUMNS})
+    columns = {c: pd.Series(dtype=bool if c == "involves_lb" else float) for c in T1_COLUMNS}
+    return pd.DataFrame(columns)

@@ -9,10 +9,10 @@ Conventions
   (so a small bubble has area ~1). Models rescale to their own units.
 - Edge ``e`` joins ``edge_vertices[e, 0]`` (its tail) to ``edge_vertices[e, 1]`` (its head); the
   head is seen from the tail at ``positions[head] + edge_shift[e] * box``.
-- Half-edge ``2e`` runs tail -> head, half-edge ``2e + 1`` runs head -> tail: the twin of half-edge
-  ``h`` is ``h ^ 1``. ``half_edge_face[h]`` is the bubble on the left of ``h``; ``half_edge_next[h]``
-  is the next half-edge counter-clockwise around that bubble. Every bubble's boundary therefore
-  runs counter-clockwise and has positive signed area.
+- Half-edge ``2e`` runs tail -> head, half-edge ``2e + 1`` runs head -> tail: the twin of
+  half-edge ``h`` is ``h ^ 1``. ``half_edge_face[h]`` is the bubble on the left of ``h``;
+  ``half_edge_next[h]`` is the next half-edge counter-clockwise around that bubble. Every
+  bubble's boundary therefore runs counter-clockwise and has positive signed area.
 """
 
 from __future__ import annotations

@@ -29,7 +29,7 @@ LARGE_BUBBLE = {
         "str",
         "inflate",
         choices=("inflate", "merge"),
-        doc="inflate one bubble's reference area and relax (the paper), or merge the nearest bubbles",
+        doc="inflate one bubble's reference area and relax (paper), or merge the nearest bubbles",
     ),
     "position": Key("pair", [0.3, 0.5], doc="LB centre as fractions of the box (x, y) in [0, 1)"),
 }
@@ -43,7 +43,7 @@ TENSION = {
 PRESSURE = {
     "reference_pressure": Key(
         "float",
-        2500.0,
+        1000.0,
         low=0.0,
         low_open=True,
         units="Pa",
@@ -55,7 +55,9 @@ FRICTION = {
     "liquid_viscosity": Key(
         "float", 1.0e-3, low=0.0, low_open=True, units="Pa s", doc="eta_w of the soap solution"
     ),
-    "prefactor": Key("float", 10.0, low=0.0, low_open=True, doc="lambda in k = lambda eta^2/3 gamma^1/3"),
+    "prefactor": Key(
+        "float", 10.0, low=0.0, low_open=True, doc="lambda in k = lambda eta^(2/3) gamma^(1/3)"
+    ),
     "exponent": Key(
         "float",
         2.0 / 3.0,
@@ -118,5 +120,11 @@ CORE_SECTIONS = {
     "effects.t1": T1,
     "run": RUN,
 }
-OPTIONAL_SECTIONS = {"large_bubble", "effects.tension", "effects.pressure", "effects.friction",
-                     "effects.flow", "effects.t1"}
+OPTIONAL_SECTIONS = {
+    "large_bubble",
+    "effects.tension",
+    "effects.pressure",
+    "effects.friction",
+    "effects.flow",
+    "effects.t1",
+}

@@ -1,0 +1,119 @@
+"""Model-neutral measurements of a run: LB velocity over the window, its error, plug or migrating.
+
+The same code classifies both models' runs, so the comparison is fair.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .result import ModelRun
+
+__all__ = ["WindowStats", "measure_window", "MIGRATION_DISPLACEMENT", "MIGRATION_T1S"]
+
+# A run migrates when, inside the measurement window, the LB gains at least this many small-bubble
+# sizes on the foam AND takes part in at least MIGRATION_T1S T1s. Plug flow also shows an elastic
+# lag of the LB (the paper's delta, up to ~0.5 bubble size in the prototype of physics-notes), so
+# the displacement alone over a short window is not enough; recurring LB T1s are the paper's mark.
+MIGRATION_DISPLACEMENT = 1.0
+MIGRATION_T1S = 2
+N_BLOCKS = 8
+
+
+@dataclass(frozen=True)
+class WindowStats:
+    """What the measurement window of one run shows (model units).
+
+    Attributes
+    ----------
+    start, end : float
+        Window limits [time].
+    lb_velocity : float
+        Mean LB velocity along the flow: displacement / duration [length/time].
+    lb_velocity_stderr : float
+        Standard error from block averages over the window [length/time].
+    lb_relative_velocity : float
+        ``lb_velocity - v0``.
+    mean_foam_velocity : float
+        Mean small-bubble velocity along the flow over the window.
+    lb_relative_displacement : float
+        LB displacement relative to the flow over the window [length].
+    t1_in_window, t1_lb_in_window : int
+        T1 events (all, and involving the LB) inside the window.
+    migrating : bool
+        The LB keeps moving relative to the foam with recurring LB T1s.
+    """
+
+    start: float
+    end: float
+    lb_velocity: float
+    lb_velocity_stderr: float
+    lb_relative_velocity: float
+    mean_foam_velocity: float
+    lb_relative_displacement: float
+    t1_in_window: int
+    t1_lb_in_window: int
+    migrating: bool
+
+
+def _block_velocities(time: np.ndarray, position: np.ndarray, n_blocks: int) -> np.ndarray:
+    edges = np.linspace(time[0], time[-1], n_blocks + 1)
+    index = np.searchsorted(time, edges)
+    index[-1] = len(time) - 1
+    index = np.unique(np.clip(index, 0, len(time) - 1))
+    dt = np.diff(time[index])
+    keep = dt > 0
+    return (np.diff(position[index])[keep]) / dt[keep]
+
+
+def measure_window(run: ModelRun, transient: float) -> WindowStats:
+    """Measure the LB's motion between ``transient`` and the end of the window.
+
+    Parameters
+    ----------
+    run : ModelRun
+        A finished run of either model.
+    transient : float
+        Start of the measurement window [model time].
+
+    Returns
+    -------
+    WindowStats
+    """
+    traj = run.trajectory
+    end = run.window_end if run.window_end is not None else float(traj["time"].iloc[-1])
+    inside = (traj["time"] >= transient) & (traj["time"] <= end)
+    window = traj[inside]
+    if len(window) < 3:
+        raise ValueError(
+            f"the measurement window [{transient}, {end}] holds {len(window)} samples; "
+            "lengthen run.duration, shorten run.transient or raise run.samples"
+        )
+    time = window["time"].to_numpy(float)
+    lb_x = window["lb_x"].to_numpy(float)
+    span = time[-1] - time[0]
+    lb_velocity = (lb_x[-1] - lb_x[0]) / span
+    blocks = _block_velocities(time, lb_x, N_BLOCKS)
+    stderr = float(np.std(blocks, ddof=1) / np.sqrt(len(blocks))) if len(blocks) > 1 else np.nan
+    v0 = run.flow_velocity
+    relative_displacement = (lb_x[-1] - lb_x[0]) - v0 * span
+    events = run.t1_events
+    in_window = (events["time"] >= time[0]) & (events["time"] <= time[-1])
+    t1_lb = int(events.loc[in_window, "involves_lb"].astype(bool).sum())
+    migrating = bool(
+        relative_displacement > MIGRATION_DISPLACEMENT * run.length_scale and t1_lb >= MIGRATION_T1S
+    )
+    return WindowStats(
+        start=float(time[0]),
+        end=float(time[-1]),
+        lb_velocity=float(lb_velocity),
+        lb_velocity_stderr=stderr,
+        lb_relative_velocity=float(lb_velocity - v0),
+        mean_foam_velocity=float(window["mean_foam_vx"].mean()),
+        lb_relative_displacement=float(relative_displacement),
+        t1_in_window=int(in_window.sum()),
+        t1_lb_in_window=t1_lb,
+        migrating=migrating,
+    )

@@ -1,0 +1,126 @@
+"""The ``foam`` command: a thin layer over :mod:`compare.api`.
+
+Bad input (unknown key, value out of range, unreadable scene, existing output folder) prints one
+line naming the field and what is allowed, exits with status 2 and leaves no output behind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .outputs import OutputExists
+
+EXIT_BAD_INPUT = 2
+
+
+def _scene_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scene", help="built-in scene name (default, quick, ...) or a TOML path")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a scene key (repeatable); SECTION=off removes an optional section",
+    )
+    parser.add_argument("--seed", type=int, help="shorthand for --set foam.seed=N")
+    parser.add_argument("--out", type=Path, help="output folder (created atomically)")
+    parser.add_argument("--force", action="store_true", help="replace an existing --out folder")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``foam`` (exposed for tests and documentation)."""
+    parser = argparse.ArgumentParser(
+        prog="foam", description="Flowing 2D foams: vertex and Potts models that check each other"
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="run one model on one scene")
+    _scene_args(run)
+    run.add_argument("--model", choices=("vertex", "potts"), default="vertex")
+    commands.add_parser("scenes", help="list the built-in scenes")
+    return parser
+
+
+def _overrides(args: argparse.Namespace) -> list[str]:
+    overrides = list(args.overrides)
+    if args.seed is not None:
+        overrides.append(f"foam.seed={args.seed}")
+    return overrides
+
+
+def _progress_bar(total: float, quiet: bool, label: str):
+    if quiet:
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=label, unit="t", leave=True, dynamic_ncols=True)
+
+    def update(current: float, _total: float) -> None:
+        bar.n = min(current, total)
+        bar.refresh()
+
+    return update, bar.close
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from . import api
+    from .outputs import atomic_directory, write_figure, write_json
+    from .scene import load_scene
+
+    scene = load_scene(args.scene, _overrides(args))
+    name = Path(args.scene).stem
+    out = args.out or Path("results") / f"{name}-{args.model}"
+    with atomic_directory(out, force=args.force) as work:
+        update, close = _progress_bar(scene["run.duration"], args.quiet, f"{args.model} {name}")
+        try:
+            result = api.run(scene, args.model, progress=update)
+        finally:
+            close()
+        write_json(work / "summary.json", result.summary)
+        result.trajectory.to_csv(work / "trajectory.csv", index=False)
+        result.t1_events.to_csv(work / "t1_events.csv", index=False)
+        if result.model_run.draw is not None:
+            units = result.summary["units"].get("velocity", "")
+            title = (
+                f"{args.model}: {name}, v0 = {result.summary['v0']:.4g} {units}, "
+                f"{'migrating' if result.summary['migrating'] else 'plug flow'}"
+            )
+            write_figure(work / "final.png", result.model_run.draw, title)
+    s = result.summary
+    print(
+        f"{args.model} on {name}: v0 = {s['v0']:.4g}, LB relative velocity = "
+        f"{s['lb_relative_velocity']:.4g} +- {s['lb_relative_velocity_stderr'] or float('nan'):.2g}"
+        f" {s['units'].get('velocity', '')}, {'migrating' if s['migrating'] else 'plug flow'}, "
+        f"{s['t1_total']} T1 ({s['t1_lb']} with the LB), {s['wall_seconds']:.1f} s"
+    )
+    print(f"outputs in {out}/ (summary.json, trajectory.csv, t1_events.csv, final.png)")
+    return 0
+
+
+def cmd_scenes(_args: argparse.Namespace) -> int:
+    from .scene import builtin_scenes
+
+    print("\n".join(builtin_scenes()))
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "scenes": cmd_scenes}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``foam`` console command; returns the exit status."""
+    from .scene import SceneError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except (SceneError, OutputExists) as error:
+        print(f"foam: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())
