@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["FoamNetwork"]
+__all__ = ["FoamNetwork", "polygon_centroid", "signed_area"]
 
 
 @dataclass
@@ -126,3 +126,159 @@ class FoamNetwork:
     def sides(self) -> np.ndarray:
         """Number of sides of each bubble, shape (F,)."""
         return np.bincount(self.half_edge_face, minlength=self.n_bubbles)
+
+    def centroids(self) -> np.ndarray:
+        """Centre of mass of each bubble, wrapped into the box, shape (F, 2) [sqrt(A)]."""
+        out = np.empty((self.n_bubbles, 2))
+        for k, poly in enumerate(self.bubble_polygons()):
+            out[k] = polygon_centroid(poly)
+        return np.mod(out, self.box)
+
+    def edge_lengths(self) -> np.ndarray:
+        """Length of every edge, shape (E,) [sqrt(A)]."""
+        return np.hypot(*self.half_edge_vector()[0::2].T)
+
+    def bubble_neighbours(self) -> np.ndarray:
+        """The two bubbles on either side of every edge, shape (E, 2): left of 2e, left of 2e+1."""
+        return self.half_edge_face.reshape(-1, 2)
+
+    @classmethod
+    def from_polygons(
+        cls,
+        box: np.ndarray,
+        polygons: list[np.ndarray],
+        target_area: np.ndarray,
+        *,
+        seed: int = 0,
+        meta: dict | None = None,
+        tolerance: float = 1e-8,
+    ) -> FoamNetwork:
+        """Build the network from each bubble's polygon, unwrapped into the plane.
+
+        Corners of different polygons that coincide modulo the box (within ``tolerance``) are
+        the same vertex; each polygon side becomes a half-edge, and a side's image offset is read
+        from the corners' images, so no nearest-image rule is involved. Consecutive corners that
+        are the same vertex in the same image (a zero-length side) are collapsed.
+
+        Parameters
+        ----------
+        box : array_like, shape (2,)
+            Box lengths [sqrt(A)].
+        polygons : list of ndarray, each shape (n_k, 2)
+            Bubble ``k``'s corners, counter-clockwise, in any periodic image [sqrt(A)].
+        target_area : array_like, shape (F,)
+            Reference area of each bubble [A].
+        seed, meta
+            Stored on the network.
+        tolerance : float
+            Distance below which two corners are one vertex [sqrt(A)].
+
+        Raises
+        ------
+        ValueError
+            If a polygon is clockwise, or a side has no twin side (the polygons do not tile the
+            torus edge-to-edge).
+        """
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+        from scipy.spatial import cKDTree
+
+        box = np.asarray(box, dtype=float)
+        target_area = np.asarray(target_area, dtype=float)
+        if len(polygons) != target_area.shape[0]:
+            raise ValueError(
+                f"target_area has {target_area.shape[0]} entries, expected one per polygon "
+                f"({len(polygons)})"
+            )
+        for k, poly in enumerate(polygons):
+            if signed_area(poly) <= 0.0:
+                raise ValueError(f"polygon {k} is not counter-clockwise (signed area <= 0)")
+        corners = np.concatenate([np.asarray(p, dtype=float) for p in polygons])
+        wrapped = corners - np.floor(corners / box) * box
+        wrapped[wrapped >= box] = 0.0  # floor() of a tiny negative number lands exactly on box
+        pairs = cKDTree(wrapped, boxsize=box).query_pairs(tolerance, output_type="ndarray")
+        n_corners = corners.shape[0]
+        graph = coo_matrix(
+            (np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n_corners, n_corners)
+        )
+        n_vertices, corner_vertex = connected_components(graph, directed=False)
+        _, first_corner = np.unique(corner_vertex, return_index=True)
+        positions = wrapped[first_corner]
+        image = np.rint((corners - positions[corner_vertex]) / box).astype(np.int64)
+
+        tails, heads, shifts, faces, order = [], [], [], [], []
+        start = 0
+        for k, poly in enumerate(polygons):
+            idx = np.arange(start, start + len(poly))
+            start += len(poly)
+            same = (corner_vertex[idx] == corner_vertex[np.roll(idx, -1)]) & np.all(
+                image[idx] == image[np.roll(idx, -1)], axis=1
+            )
+            idx = idx[~same]
+            nxt = np.roll(idx, -1)
+            tails.append(corner_vertex[idx])
+            heads.append(corner_vertex[nxt])
+            shifts.append(image[nxt] - image[idx])
+            faces.append(np.full(len(idx), k))
+            order.append(len(idx))
+        tail = np.concatenate(tails)
+        head = np.concatenate(heads)
+        shift = np.concatenate(shifts)
+        face = np.concatenate(faces)
+
+        # Canonical direction of a side: lower vertex id first (or positive shift on a loop).
+        flip = (tail > head) | (
+            (tail == head) & ((shift[:, 0] < 0) | ((shift[:, 0] == 0) & (shift[:, 1] < 0)))
+        )
+        low = np.where(flip, head, tail)
+        high = np.where(flip, tail, head)
+        canon_shift = np.where(flip[:, None], -shift, shift)
+        keys = np.column_stack([low, high, canon_shift])
+        unique, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+        inverse = inverse.ravel()
+        half_edge = 2 * inverse + flip
+        if np.any(counts != 2) or np.unique(half_edge).size != half_edge.size:
+            bad = np.flatnonzero(counts != 2)[:5]
+            raise ValueError(
+                "the polygons do not tile the torus edge-to-edge: sides "
+                f"{unique[bad].tolist()} (tail, head, shift) are used {counts[bad].tolist()} "
+                "times instead of twice, once in each direction"
+            )
+        n_half = half_edge.size
+        half_edge_face = np.empty(n_half, dtype=np.int64)
+        half_edge_face[half_edge] = face
+        half_edge_next = np.empty(n_half, dtype=np.int64)
+        start = 0
+        for n_sides in order:
+            block = half_edge[start : start + n_sides]
+            half_edge_next[block] = np.roll(block, -1)
+            start += n_sides
+        return cls(
+            box=box.copy(),
+            positions=positions,
+            edge_vertices=unique[:, :2].astype(np.int64),
+            edge_shift=unique[:, 2:].astype(np.int64),
+            half_edge_face=half_edge_face,
+            half_edge_next=half_edge_next,
+            target_area=target_area.copy(),
+            seed=seed,
+            meta=dict(meta or {}),
+        )
+
+
+def signed_area(polygon: np.ndarray) -> float:
+    """Shoelace area of a closed polygon, counter-clockwise positive [A]; polygon shape (n, 2)."""
+    x, y = polygon[:, 0], polygon[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def polygon_centroid(polygon: np.ndarray) -> np.ndarray:
+    """Centre of mass of a closed simple polygon, shape (2,) [sqrt(A)]."""
+    # Relative to the first corner, so far-unwrapped polygons keep full precision.
+    origin = polygon[0]
+    x, y = (polygon - origin).T
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+    area = 0.5 * np.sum(cross)
+    cx = np.sum((x + np.roll(x, -1)) * cross) / (6.0 * area)
+    cy = np.sum((y + np.roll(y, -1)) * cross) / (6.0 * area)
+    return origin + np.array([cx, cy])
