@@ -285,7 +285,8 @@ def network_invariants(
     bad = np.flatnonzero(face[nxt] != face)
     if bad.size:
         problems.append(
-            f"{bad.size} half-edges are followed by one in another bubble, e.g. {bad[:_SHOWN].tolist()}"
+            f"{bad.size} half-edges are followed by one in another bubble, "
+            f"e.g. {bad[:_SHOWN].tolist()}"
         )
     euler = n_vertices - n_edges + n_faces
     if euler != 0:

@@ -10,8 +10,9 @@ Degeneracies
 A generic tessellation is trivalent, but four nearly co-circular seeds give a vertex of degree 4
 or an edge shorter than 1e-9 (floating-point noise); qhull may even resolve such a point
 differently in two periodic images, so that the cells do not tile the torus. In any of these
-cases every seed is moved by a Gaussian jitter of 1e-6 (times the bubble size), drawn from ``default_rng([seed, attempt])`` so it is
-reproducible, and the tessellation is rebuilt; ``meta["degeneracy_jitters"]`` counts how often.
+cases every seed is moved by a Gaussian jitter of 1e-6 (times the bubble size), drawn from
+``default_rng([seed, attempt])`` so it is reproducible, and the tessellation is rebuilt;
+``meta["degeneracy_jitters"]`` counts how often.
 Edges between 1e-9 and 1e-3 are legitimate (nearly degenerate but trivalent) and are kept.
 """
 
