@@ -1,0 +1,430 @@
+r"""Explicit time stepping (the paper's scheme), its stability limit, T1 handling and relaxation.
+
+One step (paper, section "Temporal evolution"): (a) the line L moves by v0 dt; (b) areas and
+pressures are updated; (c) velocities follow from the friction law; (d) if the move would make an
+edge shorter than epsilon a T1 is performed (one per step by default) and the free vertices do not
+move this step, else (d') every vertex moves by v dt.
+
+Stability limit (derivation)
+----------------------------
+Write the dynamics as dr/dt = v(F(r)), F = -grad E. Linearised about the current state,
+d(dr)/dt = -M H dr with H the Hessian of E (2V x 2V) and M the block-diagonal mobility, M_i =
+dv_i/dF_i. For the power law |v| = (|F| / (k S))^(1/beta) along F, the slope along F is
+(1/beta) |v|/|F| and across F (a rotation of the direction) |v|/|F|, so ||M_i|| = mu_i =
+(1/beta) |v_i| / |F_i| (the direction dependence of S is neglected); for linear friction mu_i =
+1 / (k S_i). Explicit Euler multiplies a mode by (1 - dt lambda), lambda an eigenvalue of M H, so
+it is stable when dt < 2 / lambda_max. M H is similar to M^(1/2) H M^(1/2) and Gershgorin's
+theorem on block rows bounds lambda_max <= max_i mu_i K_i with K_i = sum_j ||H_ij||:
+
+- line tension: d2|r_ij|/dr_i^2 = (I - u u^T) / l_ij and the off-diagonal block is its negative,
+  so the row sum is K_i = 2 line_tension sum_j 1 / l_ij;
+- gas: E = -G sum_k A_k0 ln A_k has Hessian sum_k (P_k / A_k) g_k g_k^T - P_k d2A_k/dr^2 with
+  g_k = dA_k/dr; the rank-one part gives, for vertex i, sum_k (P_k / A_k) |g_ik| sum_{j in k}
+  |g_jk| (|g_ik| = 0.5 |r_next - r_prev| ~ l, so this is ~ h P0 sum_k l^2/A_k); d2A/dr_a dr_b is
+  0.5 times a rotation by 90 deg between consecutive vertices of a bubble, so the second part
+  couples the two ends of an edge by 0.5 |P_left - P_right|.
+
+Hence dt = min(safety 2 / max_i(mu_i K_i), max_displacement epsilon / v_max, dt_max).
+The stiffness term is what bounds the gas mode (h P0): a displacement cap alone lets a vertex at
+rest oscillate (physics-notes section 1), and a fixed dt fails when T1s raise mu K (v ~ F^(3/2)
+makes mu grow with F). The cap keeps T1 detection exact (no edge can cross zero in one step) and
+dt_max bounds the step when the foam is at rest (mu -> 0 with the power law).
+
+Driven vertices of L have mobility zero (their velocity is imposed) and do not limit dt except
+through the cap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import minimize
+
+from . import kernels
+from .forces import ForceTerm
+from .friction import PlateFriction
+from .geometry import Workspace
+from .mesh import Mesh
+
+__all__ = [
+    "TimeStepRule",
+    "T1Settings",
+    "Stepper",
+    "StepInfo",
+    "RelaxReport",
+    "relax",
+    "relax_with_line_fixed",
+    "repair_after_t1",
+]
+
+EMPTY = np.zeros(0, dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class TimeStepRule:
+    """How dt is chosen.
+
+    Parameters
+    ----------
+    safety : float
+        Fraction of the stability limit 2 / max(mu K), in (0, 1].
+    max_displacement : float
+        Largest move per step as a fraction of ``displacement_scale``.
+    displacement_scale : float
+        epsilon [sqrt(A)] (the T1 length; 0.05 when the scene has no T1).
+    dt_max : float
+        Upper bound of dt [reduced time].
+    use_stiffness : bool
+        False drops the stiffness limit (the "cap only" rule): for demonstrating its failure only.
+    fixed_dt : float or None
+        A constant dt instead of the rule: for demonstrating its failure only.
+    """
+
+    safety: float = 0.5
+    max_displacement: float = 0.1
+    displacement_scale: float = 0.05
+    dt_max: float = 0.05
+    use_stiffness: bool = True
+    fixed_dt: float | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("safety", "max_displacement", "displacement_scale", "dt_max"):
+            value = getattr(self, name)
+            if not value > 0:
+                raise ValueError(f"{name} = {value!r} is not allowed: must be > 0")
+        if self.safety > 1:
+            raise ValueError(f"safety = {self.safety!r} is not allowed: must be <= 1")
+
+    def choose(self, work: Workspace) -> tuple[float, float]:
+        """(dt, v_max) for the velocities, mobilities and stiffnesses in ``work``."""
+        safety = self.safety if self.use_stiffness else 0.0
+        dt, v_max = kernels.time_step(
+            work.velocity,
+            work.mobility,
+            work.stiffness if self.use_stiffness else work.mobility * 0.0,
+            max(safety, 1e-300),
+            self.max_displacement * self.displacement_scale,
+            self.dt_max,
+        )
+        if self.fixed_dt is not None:
+            return self.fixed_dt, v_max
+        return dt, v_max
+
+
+@dataclass(frozen=True)
+class T1Settings:
+    """When and how T1s happen.
+
+    Parameters
+    ----------
+    epsilon : float
+        An edge that would become shorter than this undergoes a T1 [sqrt(A)].
+    new_length_ratio : float
+        epsilon' / epsilon, the length of the new edge (>= 1).
+    per_step : {"one", "all"}
+        One T1 per step (the paper) or every non-adjacent short edge.
+    """
+
+    epsilon: float = 0.05
+    new_length_ratio: float = 1.5
+    per_step: str = "one"
+
+    def __post_init__(self) -> None:
+        if not self.epsilon > 0:
+            raise ValueError(f"epsilon = {self.epsilon!r} is not allowed: must be > 0")
+        if not self.new_length_ratio >= 1:
+            raise ValueError(
+                f"new_length_ratio = {self.new_length_ratio!r} is not allowed: must be >= 1"
+            )
+        if self.per_step not in ("one", "all"):
+            raise ValueError(f"per_step = {self.per_step!r} is not allowed: 'one' or 'all'")
+
+    @property
+    def new_length(self) -> float:
+        return self.new_length_ratio * self.epsilon
+
+
+@dataclass
+class StepInfo:
+    """What one step did: dt [reduced time], v_max [U], and the T1 records (applied or refused)."""
+
+    dt: float
+    v_max: float
+    t1_records: list[Any] = field(default_factory=list)
+
+
+def repair_after_t1(mesh: Mesh, face_first: np.ndarray, record: Any) -> None:
+    """Keep ``vertex_half_edges`` and ``face_first`` valid after ``apply_t1`` on ``record.edge``.
+
+    A T1 only reattaches edges between the two ends u, v of the flipped edge, so the half-edges
+    leaving u or v are the same six before and after: they are redistributed by their new tails.
+    A bubble whose first half-edge moved to another bubble gets a new one.
+    """
+    u, v = mesh.edge_vertices[record.edge]
+    pool = np.unique(np.concatenate([mesh.vertex_half_edges[u], mesh.vertex_half_edges[v]]))
+    edge = pool >> 1
+    tails = np.where(pool & 1, mesh.edge_vertices[edge, 1], mesh.edge_vertices[edge, 0])
+    if np.count_nonzero(tails == u) == 3 and np.count_nonzero(tails == v) == 3:
+        mesh.vertex_half_edges[u] = pool[tails == u]
+        mesh.vertex_half_edges[v] = pool[tails == v]
+    else:  # an implementation that renumbers more than u, v: fall back to a full rebuild
+        mesh.rebuild_incidence()
+    for face in (record.bubble_a, record.bubble_b, record.bubble_c, record.bubble_d):
+        if face >= 0 and mesh.half_edge_face[face_first[face]] != face:
+            face_first[face] = int(np.flatnonzero(mesh.half_edge_face == face)[0])
+
+
+def perform_t1s(
+    mesh: Mesh,
+    face_first: np.ndarray,
+    candidates: np.ndarray,
+    lengths: np.ndarray,
+    settings: T1Settings,
+) -> list[Any]:
+    """Apply T1s to the short ``candidates`` (shortest first); returns every record.
+
+    With ``per_step == "one"`` at most one T1 is applied; refused T1s (a bubble would be left with
+    fewer than three sides) are recorded and the next candidate is tried. With ``"all"`` every
+    candidate that shares no vertex with an already flipped edge is applied.
+    """
+    from .topology import apply_t1  # written alongside; imported late so vertex imports stay light
+
+    order = np.argsort(lengths, kind="stable")
+    touched: set[int] = set()
+    records = []
+    for edge in candidates[order]:
+        ends = {int(mesh.edge_vertices[edge, 0]), int(mesh.edge_vertices[edge, 1])}
+        if touched & ends:
+            continue
+        record = apply_t1(mesh, int(edge), settings.new_length)
+        records.append(record)
+        if getattr(record, "refused", False):
+            continue
+        repair_after_t1(mesh, face_first, record)
+        touched |= ends
+        if settings.per_step == "one":
+            break
+    return records
+
+
+class Stepper:
+    """The explicit step for a fixed set of terms, a friction law and optional T1s and flow.
+
+    Parameters
+    ----------
+    terms : tuple of ForceTerm
+        Only these are evaluated.
+    friction : PlateFriction
+    rule : TimeStepRule
+    t1 : T1Settings or None
+        None: edge lengths are never scanned.
+    flow_velocity : float or None
+        v0 [U] of the line L; None: no line is driven.
+    """
+
+    def __init__(
+        self,
+        mesh: Mesh,
+        terms: tuple[ForceTerm, ...],
+        friction: PlateFriction,
+        rule: TimeStepRule,
+        t1: T1Settings | None = None,
+        flow_velocity: float | None = None,
+    ) -> None:
+        self.terms = tuple(terms)
+        self.friction = friction
+        self.rule = rule
+        self.t1 = t1
+        self.flow_velocity = flow_velocity
+        self.work = Workspace.for_mesh(mesh)
+
+    def evaluate(self, mesh: Mesh, face_first: np.ndarray) -> None:
+        """Steps (b) and (c): geometry, forces and stiffness of the listed terms, velocities."""
+        work = self.work
+        kernels.clear(work.force, work.stiffness)
+        kernels.geometry(
+            mesh.positions,
+            mesh.edge_vertices,
+            mesh.edge_shift,
+            mesh.box,
+            face_first,
+            mesh.half_edge_next,
+            work.edge_vectors,
+            work.edge_lengths,
+            work.areas,
+        )
+        for term in self.terms:
+            term.accumulate(mesh, work)
+        self.friction.apply(mesh, work)
+
+    def step(
+        self, mesh: Mesh, face_first: np.ndarray, line_vertices: np.ndarray = EMPTY
+    ) -> StepInfo:
+        """Advance ``mesh`` by one step in place (the line L held in ``line_vertices``)."""
+        self.evaluate(mesh, face_first)
+        work = self.work
+        if self.flow_velocity is not None:
+            kernels.drive_line(line_vertices, self.flow_velocity, work.velocity, work.mobility)
+        dt, v_max = self.rule.choose(work)
+        info = StepInfo(dt, v_max)
+        if self.t1 is not None:
+            count = kernels.short_edges(
+                work.edge_vectors,
+                mesh.edge_vertices,
+                work.velocity,
+                dt,
+                self.t1.epsilon,
+                work.found,
+                work.predicted,
+            )
+            if count:
+                info.t1_records = perform_t1s(
+                    mesh, face_first, work.found[:count], work.predicted[:count], self.t1
+                )
+                if any(not getattr(r, "refused", False) for r in info.t1_records):
+                    # (d): the T1 replaces the move of the free vertices; L still moves (a).
+                    if self.flow_velocity is not None and line_vertices.size:
+                        mesh.positions[line_vertices, 0] += self.flow_velocity * dt
+                    return info
+        kernels.move(mesh.positions, work.velocity, dt)
+        return info
+
+
+@dataclass
+class RelaxReport:
+    """Outcome of a relaxation: residual max |F| [gamma h], steps, T1 records, converged flag."""
+
+    residual: float
+    steps: int
+    t1_records: list[Any]
+    converged: bool
+    method: str
+
+
+def _minimise(
+    mesh: Mesh,
+    face_first: np.ndarray,
+    stepper: Stepper,
+    free: np.ndarray,
+    tolerance: float,
+    max_iterations: int,
+) -> float:
+    """L-BFGS on E over the free vertices' coordinates; returns the residual max |F|."""
+    start = mesh.positions.copy()
+    work = stepper.work
+
+    def energy_and_gradient(flat: np.ndarray) -> tuple[float, np.ndarray]:
+        mesh.positions[free] = flat.reshape(-1, 2)
+        stepper.evaluate(mesh, face_first)
+        if np.any(work.areas <= 0):
+            return np.inf, np.zeros_like(flat)
+        energy = 0.0
+        for term in stepper.terms:
+            energy += _energy_from_work(term, mesh, work)
+        return energy, -work.force[free].ravel()
+
+    result = minimize(
+        energy_and_gradient,
+        mesh.positions[free].ravel(),
+        jac=True,
+        method="L-BFGS-B",
+        options={
+            "maxiter": max_iterations,
+            "maxcor": 30,
+            "ftol": 0.0,
+            "gtol": tolerance / 4.0,
+            "maxls": 60,
+        },
+    )
+    mesh.positions[free] = result.x.reshape(-1, 2)
+    stepper.evaluate(mesh, face_first)
+    if np.any(work.areas <= 0):
+        mesh.positions[:] = start
+        stepper.evaluate(mesh, face_first)
+    return float(np.max(np.linalg.norm(work.force[free], axis=1)))
+
+
+def _energy_from_work(term: ForceTerm, mesh: Mesh, work: Workspace) -> float:
+    from .forces import GasPressure, LineTension
+
+    if isinstance(term, LineTension):
+        return term.line_tension * float(work.edge_lengths.sum())
+    if isinstance(term, GasPressure):
+        return -term.gas_modulus * float(np.sum(mesh.target_area * np.log(work.areas)))
+    raise TypeError(f"no energy for term {term!r}")
+
+
+def relax(
+    mesh: Mesh,
+    face_first: np.ndarray,
+    terms: tuple[ForceTerm, ...],
+    tolerance: float = 1e-9,
+    max_steps: int = 200_000,
+    t1: T1Settings | None = None,
+    friction: PlateFriction | None = None,
+    rule: TimeStepRule | None = None,
+    fixed_vertices: np.ndarray = EMPTY,
+    coarse_tolerance: float = 1e-2,
+) -> RelaxReport:
+    """Relax ``mesh`` in place to mechanical equilibrium, max |F| < ``tolerance`` [gamma h].
+
+    Only the equilibrium matters here, not the path, so two documented shortcuts are taken:
+    (1) the dynamics uses linear friction (the power law's v ~ F^(3/2) makes the approach to
+    equilibrium arbitrarily slow) with the stable step rule and T1s when ``t1`` is given, until
+    max |F| < ``coarse_tolerance`` (the large bubble's inflation needs these T1s); (2) L-BFGS on
+    E then polishes to ``tolerance`` at fixed topology. If the polished foam has an edge shorter
+    than epsilon, a T1 is done and both stages repeat.
+
+    Parameters
+    ----------
+    fixed_vertices : int64 array
+        Vertices held in place (the line L for the paper's "closest equilibrium").
+    friction : PlateFriction, optional
+        Only its coefficient and min_length are used (the exponent is set to 1).
+    """
+    if not tolerance > 0:
+        raise ValueError(f"tolerance = {tolerance!r} is not allowed: must be > 0")
+    base = friction or PlateFriction()
+    linear = PlateFriction(1.0, base.coefficient, base.min_length)
+    stepper = Stepper(
+        mesh,
+        terms,
+        linear,
+        rule or TimeStepRule(),
+        t1,
+        flow_velocity=0.0 if fixed_vertices.size else None,
+    )
+    free = np.setdiff1d(np.arange(mesh.n_vertices), fixed_vertices)
+    records: list[Any] = []
+    steps = 0
+    residual = np.inf
+    for _ in range(20):
+        while steps < max_steps:
+            info = stepper.step(mesh, face_first, fixed_vertices)
+            steps += 1
+            records.extend(info.t1_records)
+            residual = float(np.max(np.linalg.norm(stepper.work.force[free], axis=1)))
+            if residual < max(coarse_tolerance, tolerance) and not info.t1_records:
+                break
+        if residual < tolerance:
+            break
+        residual = _minimise(mesh, face_first, stepper, free, tolerance, 20_000)
+        if t1 is None or np.min(stepper.work.edge_lengths) >= t1.epsilon:
+            break
+    return RelaxReport(residual, steps, records, bool(residual < tolerance), "linear dynamics + L-BFGS")
+
+
+def relax_with_line_fixed(
+    mesh: Mesh,
+    face_first: np.ndarray,
+    terms: tuple[ForceTerm, ...],
+    line_vertices: np.ndarray,
+    tolerance: float = 1e-9,
+    **options: Any,
+) -> RelaxReport:
+    """The paper's "closest equilibrium": relax with the vertices of L held in place."""
+    return relax(
+        mesh, face_first, terms, tolerance, fixed_vertices=np.asarray(line_vertices), **options
+    )

@@ -1,0 +1,283 @@
+"""VertexModel: the driver. Step, then T1s, then L upkeep, then sampling, in that visible order.
+
+The flowing line L is placed half a box away from the large bubble (LB). Two things can break it:
+
+- a T1 on an edge touching L: L is re-walked at its current mean x (recorded as ``"t1"``);
+- the LB reaching L (its centroid within its radius + 0.5 of L's mean x, or an LB vertex on L):
+  L is re-walked on the far side of the box from the LB and the run goes on (recorded as
+  ``"large_bubble"``), so the driven line never cuts through the LB unnoticed.
+
+All state lives in :class:`VertexState` as plain arrays and scalars (a checkpoint can save it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import kernels
+from .flow import line_mean_x, periodic_offset, walk_line
+from .forces import ForceTerm, GasPressure
+from .friction import PlateFriction
+from .geometry import face_first_half_edges
+from .integrate import EMPTY, Stepper, T1Settings, TimeStepRule
+from .measure import Sampler
+from .mesh import Mesh
+
+__all__ = ["VertexState", "VertexResult", "VertexModel"]
+
+
+@dataclass
+class VertexState:
+    """Everything that changes during a run.
+
+    Attributes
+    ----------
+    mesh : Mesh
+        Positions [sqrt(A)] and connectivity.
+    face_first : ndarray of int64, shape (F,)
+        One half-edge of each bubble (where its area walk starts).
+    line_vertices : ndarray of int64
+        The driven line L (empty without flow).
+    time : float
+        [reduced time]. steps, t1_total, t1_lb, t1_refused, line_rewalks: counters.
+    dt_min, dt_max, dt_sum : float
+        Time-step statistics [reduced time].
+    """
+
+    mesh: Mesh
+    face_first: np.ndarray
+    line_vertices: np.ndarray = field(default_factory=lambda: EMPTY.copy())
+    time: float = 0.0
+    steps: int = 0
+    t1_total: int = 0
+    t1_lb: int = 0
+    t1_refused: int = 0
+    line_rewalks: int = 0
+    dt_min: float = np.inf
+    dt_max: float = 0.0
+    dt_sum: float = 0.0
+
+
+@dataclass
+class VertexResult:
+    """The output of :meth:`VertexModel.run`.
+
+    Attributes
+    ----------
+    samples : dict of str -> ndarray
+        One array per column of :data:`vertex.measure.COLUMNS`, one entry per sample.
+    t1_events : list of dict
+        ``time, edge, bubble_a..d, involves_lb, refused, reason`` per T1.
+    line_events : list of dict
+        ``time, reason ("t1" | "large_bubble"), x`` each time L was re-walked.
+    notes : list of str
+    state : VertexState
+    """
+
+    samples: dict[str, np.ndarray]
+    t1_events: list[dict[str, Any]]
+    line_events: list[dict[str, Any]]
+    notes: list[str]
+    state: VertexState
+
+    @property
+    def steps(self) -> int:
+        return self.state.steps
+
+
+class VertexModel:
+    """A vertex-model foam with a fixed list of force terms and optional T1s and flow.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Initial foam in reduced units (copied).
+    terms : tuple of ForceTerm
+        The listed effects (LineTension, GasPressure); only these are evaluated.
+    friction : PlateFriction
+    rule : TimeStepRule
+    t1 : T1Settings or None
+        None: no topology changes, edge lengths never scanned.
+    flow_velocity : float or None
+        v0 [U]; None: no line L is built.
+    line_position : float or None
+        x of L [sqrt(A)]; default half a box from the LB centroid (or mid-box without LB).
+    """
+
+    def __init__(
+        self,
+        mesh: Mesh,
+        terms: tuple[ForceTerm, ...],
+        friction: PlateFriction,
+        rule: TimeStepRule,
+        t1: T1Settings | None = None,
+        flow_velocity: float | None = None,
+        line_position: float | None = None,
+    ) -> None:
+        if flow_velocity is not None and not np.isfinite(flow_velocity):
+            raise ValueError(f"flow_velocity = {flow_velocity!r} is not allowed: must be finite")
+        mesh = mesh.copy()
+        self.terms = tuple(terms)
+        self.has_pressure = any(isinstance(t, GasPressure) for t in self.terms)
+        self.stepper = Stepper(mesh, self.terms, friction, rule, t1, flow_velocity)
+        self.state = VertexState(mesh, face_first_half_edges(mesh))
+        self.t1_events: list[dict[str, Any]] = []
+        self.line_events: list[dict[str, Any]] = []
+        if flow_velocity is not None:
+            if line_position is None:
+                line_position = self._far_from_large_bubble()
+            self.state.line_vertices = walk_line(mesh, line_position)
+
+    @property
+    def mesh(self) -> Mesh:
+        return self.state.mesh
+
+    def _lb_centroid(self) -> np.ndarray:
+        self.stepper.evaluate(self.mesh, self.state.face_first)
+        out = np.zeros((self.mesh.n_bubbles, 2))
+        work = self.stepper.work
+        kernels.centroids(
+            self.mesh.positions,
+            self.mesh.edge_vertices,
+            work.edge_vectors,
+            self.mesh.half_edge_next,
+            self.state.face_first,
+            out,
+        )
+        return out[self.mesh.large_bubble]
+
+    def _far_from_large_bubble(self) -> float:
+        if self.mesh.large_bubble < 0:
+            return 0.5 * float(self.mesh.box[0])
+        return float(self._lb_centroid()[0] + 0.5 * self.mesh.box[0])
+
+    def _rewalk(self, x_line: float, reason: str) -> None:
+        self.state.line_vertices = walk_line(self.mesh, x_line)
+        self.state.line_rewalks += 1
+        self.line_events.append({"time": self.state.time, "reason": reason, "x": x_line})
+
+    def _lb_on_line(self) -> bool:
+        lb = self.mesh.large_bubble
+        halves = np.flatnonzero(self.mesh.half_edge_face == lb)
+        tails = self.mesh.half_edge_tail()[halves]
+        return bool(np.isin(tails, self.state.line_vertices).any())
+
+    def _check_large_bubble(self, lb_centroid: np.ndarray, lb_area: float) -> None:
+        line_x = line_mean_x(self.mesh, self.state.line_vertices)
+        gap = periodic_offset(float(lb_centroid[0]), line_x, float(self.mesh.box[0]))
+        radius = np.sqrt(max(lb_area, 0.0) / np.pi)
+        if abs(gap) < radius + 0.5 or self._lb_on_line():
+            self._rewalk(float(lb_centroid[0] + 0.5 * self.mesh.box[0]), "large_bubble")
+
+    def _record_t1s(self, records: list[Any]) -> None:
+        state = self.state
+        lb = self.mesh.large_bubble
+        for record in records:
+            bubbles = (record.bubble_a, record.bubble_b, record.bubble_c, record.bubble_d)
+            refused = bool(getattr(record, "refused", False))
+            involves_lb = lb >= 0 and lb in bubbles
+            self.t1_events.append(
+                {
+                    "time": state.time,
+                    "edge": int(record.edge),
+                    "bubble_a": int(record.bubble_a),
+                    "bubble_b": int(record.bubble_b),
+                    "bubble_c": int(record.bubble_c),
+                    "bubble_d": int(record.bubble_d),
+                    "involves_lb": bool(involves_lb),
+                    "refused": refused,
+                    "reason": str(getattr(record, "reason", "")),
+                }
+            )
+            if refused:
+                state.t1_refused += 1
+                continue
+            state.t1_total += 1
+            state.t1_lb += int(involves_lb)
+            if state.line_vertices.size:
+                ends = self.mesh.edge_vertices[record.edge]
+                if np.isin(ends, state.line_vertices).any():
+                    self._rewalk(line_mean_x(self.mesh, state.line_vertices), "t1")
+
+    def run(
+        self,
+        duration: float,
+        n_samples: int,
+        progress: Callable[[float, float], None] | None = None,
+    ) -> VertexResult:
+        """Advance by ``duration`` [reduced time], sampling ``n_samples`` rows (both ends included).
+
+        Parameters
+        ----------
+        progress : callable, optional
+            ``progress(elapsed, duration)`` after each sample.
+        """
+        if not duration > 0:
+            raise ValueError(f"duration = {duration!r} is not allowed: must be > 0")
+        if n_samples < 2:
+            raise ValueError(f"n_samples = {n_samples!r} is not allowed: must be >= 2")
+        state, stepper = self.state, self.stepper
+        start = state.time
+        times = start + duration * np.arange(n_samples) / (n_samples - 1)
+        sampler = Sampler(self.mesh, n_samples)
+        self._sample(sampler, 0.0)
+        next_sample = 1
+        while next_sample < n_samples:
+            info = stepper.step(self.mesh, state.face_first, state.line_vertices)
+            state.time += info.dt
+            state.steps += 1
+            state.dt_min = min(state.dt_min, info.dt)
+            state.dt_max = max(state.dt_max, info.dt)
+            state.dt_sum += info.dt
+            if info.t1_records:
+                self._record_t1s(info.t1_records)
+            if state.time >= times[next_sample]:
+                self._sample(sampler, info.dt)
+                next_sample += 1
+                if progress is not None:
+                    progress(state.time - start, duration)
+        notes = self._notes()
+        return VertexResult(sampler.table(), list(self.t1_events), list(self.line_events), notes, state)
+
+    def _sample(self, sampler: Sampler, dt: float) -> None:
+        state, stepper = self.state, self.stepper
+        stepper.evaluate(self.mesh, state.face_first)
+        work = stepper.work
+        if state.line_vertices.size and stepper.flow_velocity is not None:
+            kernels.drive_line(state.line_vertices, stepper.flow_velocity, work.velocity, work.mobility)
+        sampler.sample(
+            self.mesh,
+            state.face_first,
+            work,
+            state.time,
+            state.t1_total,
+            state.t1_lb,
+            dt,
+            self.has_pressure,
+        )
+        lb = self.mesh.large_bubble
+        if state.line_vertices.size and lb >= 0:
+            self._check_large_bubble(sampler.unwrapped[lb], float(work.areas[lb]))
+
+    def _notes(self) -> list[str]:
+        state = self.state
+        notes = []
+        if self.stepper.flow_velocity is None:
+            notes.append("no effects.flow: pure relaxation, no line L built")
+        else:
+            by_t1 = sum(e["reason"] == "t1" for e in self.line_events)
+            by_lb = sum(e["reason"] == "large_bubble" for e in self.line_events)
+            notes.append(
+                f"line L: {state.line_vertices.size} vertices; re-walked {by_t1} times after a T1 "
+                f"on one of its edges and {by_lb} times because the LB reached it (then L is "
+                "re-walked on the far side of the box from the LB and the run continues)"
+            )
+        if self.stepper.t1 is None:
+            notes.append("no effects.t1: topology fixed, edge lengths never scanned")
+        if state.t1_refused:
+            notes.append(f"{state.t1_refused} T1s refused (a bubble would keep < 3 sides)")
+        return notes
