@@ -1,0 +1,117 @@
+"""Periodic square lattice: neighbour stencils and index tables shared by every kernel.
+
+Sites are addressed ``labels[y, x]`` with ``0 <= y < ny`` and ``0 <= x < nx``; both directions are
+periodic. A flat site index is ``y * nx + x``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+MAX_NEIGHBOUR_ORDER = 6
+
+# The copy neighbourhood (the 8 nearest sites) as a cyclic ring, E, NE, N, NW, W, SW, S, SE, as
+# (dy, dx). Consecutive ring sites are 4-adjacent to each other, which is what makes the local
+# connectivity test of ``sweep`` a run count around this ring; even positions are the 4 sites
+# sharing an edge with the centre.
+RING = np.array(
+    [(0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1), (-1, 0), (-1, 1)], dtype=np.int64
+)
+
+
+def neighbour_stencil(neighbour_order: int) -> np.ndarray:
+    """Offsets of the neighbours up to a given order.
+
+    Order k holds every offset whose squared length is among the k smallest distinct squared
+    lengths 1, 2, 4, 5, 8, 9, giving 4, 8, 12, 20, 24 and 28 neighbours.
+
+    Parameters
+    ----------
+    neighbour_order : int
+        1 to 6.
+
+    Returns
+    -------
+    ndarray of int64, shape (n_neighbours, 2)
+        ``(dy, dx)`` per neighbour, sorted by squared length then angle; symmetric under
+        ``(dy, dx) -> (-dy, -dx)``.
+    """
+    if isinstance(neighbour_order, bool) or not isinstance(neighbour_order, (int, np.integer)):
+        raise ValueError(
+            f"neighbour_order = {neighbour_order!r} is not allowed: expected an int 1..6"
+        )
+    if not 1 <= neighbour_order <= MAX_NEIGHBOUR_ORDER:
+        raise ValueError(
+            f"neighbour_order = {neighbour_order} is not allowed: expected 1..{MAX_NEIGHBOUR_ORDER}"
+        )
+    reach = 3
+    offsets = [
+        (dy, dx)
+        for dy in range(-reach, reach + 1)
+        for dx in range(-reach, reach + 1)
+        if (dy, dx) != (0, 0)
+    ]
+    distances = sorted({dy * dy + dx * dx for dy, dx in offsets})[:neighbour_order]
+    kept = [o for o in offsets if o[0] ** 2 + o[1] ** 2 in distances]
+    kept.sort(key=lambda o: (o[0] ** 2 + o[1] ** 2, np.arctan2(o[0], o[1])))
+    return np.array(kept, dtype=np.int64)
+
+
+def flat_line_tension(neighbour_order: int, angle: float) -> float:
+    """Zero-temperature energy per unit length of a straight boundary, in units of J.
+
+    ``gamma(theta) = sum over bond vectors r of |r . n| / 2`` summed over the full stencil
+    (each unordered pair once), n the unit normal at ``angle`` [rad] from the x axis.
+    """
+    stencil = neighbour_stencil(neighbour_order).astype(float)
+    normal = np.array([np.cos(angle + np.pi / 2), np.sin(angle + np.pi / 2)])
+    return float(np.abs(stencil[:, ::-1] @ normal).sum() / 2)
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """A periodic ``ny`` x ``nx`` square lattice with the boundary-energy stencil.
+
+    Parameters
+    ----------
+    ny, nx : int
+        Rows (y, across the flow) and columns (x, along the flow); each at least 8 so that the
+        order-6 stencil (reach 3) never wraps onto itself.
+    neighbour_order : int
+        Order of the boundary-energy stencil, 1..6 (see :func:`neighbour_stencil`).
+
+    Attributes
+    ----------
+    stencil : ndarray of int64, shape (n_neighbours, 2)
+        ``(dy, dx)`` of the energy stencil.
+    wrap_y, wrap_x : ndarray of int64, shape (ny + 6,), (nx + 6,)
+        ``wrap_y[y + dy + 3] == (y + dy) % ny`` for ``|dy| <= 3``: a table look-up instead of a
+        modulo in the hot loop.
+    """
+
+    ny: int
+    nx: int
+    neighbour_order: int = 4
+    stencil: np.ndarray = field(init=False, repr=False, compare=False)
+    wrap_y: np.ndarray = field(init=False, repr=False, compare=False)
+    wrap_x: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for name, value in (("ny", self.ny), ("nx", self.nx)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 8:
+                raise ValueError(f"{name} = {value!r} is not allowed: expected an int >= 8")
+        object.__setattr__(self, "stencil", neighbour_stencil(self.neighbour_order))
+        object.__setattr__(self, "wrap_y", np.arange(-3, self.ny + 3, dtype=np.int64) % self.ny)
+        object.__setattr__(self, "wrap_x", np.arange(-3, self.nx + 3, dtype=np.int64) % self.nx)
+
+    @property
+    def n_sites(self) -> int:
+        """Number of lattice sites N = ny * nx."""
+        return self.ny * self.nx
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(ny, nx)``, the shape of a labels array."""
+        return (self.ny, self.nx)

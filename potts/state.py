@@ -1,0 +1,198 @@
+"""The lattice state and its incrementally updated caches, serialisable for exact resumes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .lattice import RING, Lattice
+
+
+def nearest_image(coordinate: np.ndarray, reference: np.ndarray, period: int) -> np.ndarray:
+    """The image ``coordinate + k * period`` closest to ``reference`` (integer k), elementwise.
+
+    Ties round up (``floor(u + 1/2)``), the same rule as the kernels.
+    """
+    return coordinate + period * np.floor((reference - coordinate) / period + 0.5)
+
+
+@dataclass
+class PottsState:
+    """Labels plus the per-bubble and per-site caches the sweep keeps up to date.
+
+    Attributes
+    ----------
+    labels : ndarray of int32, shape (ny, nx)
+        Bubble label of each site, ``0 .. n_bubbles - 1``.
+    area : ndarray of int64, shape (n_bubbles,)
+        Sites per bubble [pixel].
+    perimeter : ndarray of int64, shape (n_bubbles,)
+        Unlike (site, neighbour) pairs over the energy stencil that involve the bubble; the
+        boundary energy is ``J * perimeter.sum() / 2``.
+    sum_x, sum_y : ndarray of float64, shape (n_bubbles,)
+        Sums of the unwrapped site coordinates [pixel]. Each site enters at its periodic image
+        nearest to the bubble's current centroid ``sum_x / area``; the centroid is the reference
+        image, so it moves with the bubble and never drifts away from it. Valid while a bubble
+        spans less than half the box in each direction.
+    unlike_count : ndarray of int32, shape (ny, nx)
+        Neighbours among the 8 nearest (the copy neighbourhood) with another label.
+    boundary_sites : ndarray of int64, shape (ny * nx,)
+        Flat indices of the sites with ``unlike_count > 0`` in ``boundary_sites[:n_boundary]``.
+    position_in_set : ndarray of int64, shape (ny * nx,)
+        Index of each site in ``boundary_sites``, -1 if absent: O(1) insert and remove.
+    n_boundary : int
+        Number of boundary sites B.
+    time : float
+        Monte Carlo steps [MCS] done; one MCS is N = ny * nx random-site attempts.
+    rng_state : dict or None
+        ``bit_generator.state`` of the run's Generator when the state was last saved.
+    """
+
+    labels: np.ndarray
+    area: np.ndarray
+    perimeter: np.ndarray
+    sum_x: np.ndarray
+    sum_y: np.ndarray
+    unlike_count: np.ndarray
+    boundary_sites: np.ndarray
+    position_in_set: np.ndarray
+    n_boundary: int
+    time: float = 0.0
+    rng_state: dict[str, Any] | None = field(default=None, repr=False)
+
+    @classmethod
+    def from_labels(
+        cls,
+        labels: np.ndarray,
+        lattice: Lattice,
+        reference_x: np.ndarray | None = None,
+        reference_y: np.ndarray | None = None,
+    ) -> PottsState:
+        """Build every cache from a labels array.
+
+        Parameters
+        ----------
+        labels : array of int, shape (ny, nx)
+            One label per bubble, every label in ``0 .. n - 1`` present.
+        lattice : Lattice
+            Gives the shape and the energy stencil.
+        reference_x, reference_y : ndarray of float, shape (n,), optional
+            Unwrapped positions near which each bubble's sites are placed [pixel]; by default the
+            circular mean of its sites, which is right for any bubble smaller than half the box.
+        """
+        labels = np.asarray(labels)
+        if labels.shape != lattice.shape:
+            raise ValueError(
+                f"labels shape {labels.shape} is not allowed: expected the lattice shape "
+                f"{lattice.shape}"
+            )
+        if not np.issubdtype(labels.dtype, np.integer):
+            raise ValueError(f"labels dtype {labels.dtype} is not allowed: expected integers")
+        labels = labels.astype(np.int32)
+        n_bubbles = int(labels.max()) + 1
+        area = np.bincount(labels.ravel(), minlength=n_bubbles).astype(np.int64)
+        if labels.min() < 0 or np.any(area == 0):
+            missing = np.flatnonzero(area == 0)[:5].tolist()
+            raise ValueError(
+                f"labels are not allowed: expected every label 0..{n_bubbles - 1} present and none "
+                f"negative (min {labels.min()}, absent {missing})"
+            )
+        ny, nx = labels.shape
+        yy, xx = np.mgrid[0:ny, 0:nx]
+        if reference_x is None:
+            reference_x = _circular_mean(xx, labels, nx, n_bubbles)
+        if reference_y is None:
+            reference_y = _circular_mean(yy, labels, ny, n_bubbles)
+        sum_x = np.bincount(
+            labels.ravel(), nearest_image(xx, reference_x[labels], nx).ravel(), n_bubbles
+        )
+        sum_y = np.bincount(
+            labels.ravel(), nearest_image(yy, reference_y[labels], ny).ravel(), n_bubbles
+        )
+        perimeter = np.zeros(n_bubbles, dtype=np.int64)
+        for dy, dx in lattice.stencil:
+            unlike = labels != np.roll(labels, (-dy, -dx), axis=(0, 1))
+            perimeter += np.bincount(labels[unlike], minlength=n_bubbles)
+        unlike_count = np.zeros((ny, nx), dtype=np.int32)
+        for dy, dx in RING:
+            unlike_count += labels != np.roll(labels, (-dy, -dx), axis=(0, 1))
+        members = np.flatnonzero(unlike_count.ravel() > 0)
+        boundary_sites = np.full(ny * nx, -1, dtype=np.int64)
+        boundary_sites[: members.size] = members
+        position_in_set = np.full(ny * nx, -1, dtype=np.int64)
+        position_in_set[members] = np.arange(members.size)
+        return cls(
+            labels=labels,
+            area=area,
+            perimeter=perimeter,
+            sum_x=sum_x,
+            sum_y=sum_y,
+            unlike_count=unlike_count,
+            boundary_sites=boundary_sites,
+            position_in_set=position_in_set,
+            n_boundary=int(members.size),
+        )
+
+    @property
+    def n_bubbles(self) -> int:
+        """Number of bubbles n."""
+        return int(self.area.size)
+
+    def centroids(self) -> np.ndarray:
+        """Unwrapped bubble centroids, shape (n_bubbles, 2), ``(x, y)`` [pixel]."""
+        return np.stack([self.sum_x / self.area, self.sum_y / self.area], axis=1)
+
+    def copy(self) -> PottsState:
+        """A deep copy (arrays copied, RNG state dict copied)."""
+        arrays = {
+            name: getattr(self, name).copy()
+            for name in (
+                "labels",
+                "area",
+                "perimeter",
+                "sum_x",
+                "sum_y",
+                "unlike_count",
+                "boundary_sites",
+                "position_in_set",
+            )
+        }
+        rng_state = None if self.rng_state is None else _deep_copy_dict(self.rng_state)
+        return PottsState(**arrays, n_boundary=self.n_boundary, time=self.time, rng_state=rng_state)
+
+    def consistency_errors(self, lattice: Lattice) -> list[str]:
+        """Names of the caches that differ from a rebuild from ``labels`` (empty when all agree).
+
+        The rebuild uses the current centroids as reference images, so the unwrapped sums must
+        agree exactly, not only modulo the box.
+        """
+        fresh = PottsState.from_labels(
+            self.labels, lattice, self.sum_x / self.area, self.sum_y / self.area
+        )
+        errors = [
+            name
+            for name in ("area", "perimeter", "sum_x", "sum_y", "unlike_count")
+            if not np.array_equal(getattr(self, name), getattr(fresh, name))
+        ]
+        members = np.sort(self.boundary_sites[: self.n_boundary])
+        if not np.array_equal(members, np.sort(fresh.boundary_sites[: fresh.n_boundary])):
+            errors.append("boundary_sites")
+        inverse = self.position_in_set[self.boundary_sites[: self.n_boundary]]
+        if not np.array_equal(inverse, np.arange(self.n_boundary)):
+            errors.append("position_in_set")
+        return errors
+
+
+def _circular_mean(coordinate: np.ndarray, labels: np.ndarray, period: int, n: int) -> np.ndarray:
+    angle = 2 * np.pi * coordinate.ravel() / period
+    cos = np.bincount(labels.ravel(), np.cos(angle), n)
+    sin = np.bincount(labels.ravel(), np.sin(angle), n)
+    return (np.arctan2(sin, cos) % (2 * np.pi)) * period / (2 * np.pi)
+
+
+def _deep_copy_dict(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _deep_copy_dict(v) for k, v in value.items()}
+    return value

@@ -1,0 +1,383 @@
+"""The one Metropolis copy-attempt kernel, built from the active Hamiltonian terms only.
+
+One attempt
+-----------
+1. Target site i: uniform over the boundary set (``sampling="boundary"``) or over all N sites
+   (``sampling="random"``, the textbook CPM, kept for the equivalence test). Time advances by
+   ``1/B`` MCS (B = boundary sites before the attempt) or ``1/N``.
+2. Source: one of the 8 nearest sites of i, uniformly; its label s' is copied into i (label s).
+   The copy neighbourhood is the 8 nearest sites whatever the energy stencil: copies stay local
+   moves of a boundary, and the set of sites that can change (``unlike_count > 0`` over these 8)
+   is the thin band the boundary set holds. Nothing happens if s' = s.
+3. A copy that would delete bubble s (``area[s] == 1``) is refused: labels stay ``0..n-1``.
+4. dH = sum of the active terms' delta kernels; accept with ``min(1, exp(-dH/T))``. At T = 0 this
+   is the limit of the rule: accept iff dH <= 0 (zero-cost moves are accepted, so boundaries
+   still diffuse along degenerate directions).
+5. With the connectivity constraint, an accepted copy is still refused when it could split s or
+   attach i to s' by a corner only (:func:`keeps_bubbles_connected`).
+6. The copy updates labels, areas, perimeters, unwrapped centroid sums, the per-site unlike
+   counts and the boundary set in O(stencil) work.
+
+Why boundary sampling is the textbook CPM in disguise: a random-site attempt hits a boundary site
+with probability B/N and does nothing otherwise. Conditioned on a hit the target is uniform over
+the boundary set, so the sequence of states is the same Markov chain, and the mean number of
+random-site attempts per boundary attempt is N/B, i.e. 1/B MCS (tests/potts/test_sweep.py).
+
+Building only what is listed
+----------------------------
+``make_sweep(terms)`` folds the terms' ``@njit`` delta functions into one ``delta_total`` by a
+chain of closures (each captured dispatcher is a compile-time constant to numba), then compiles
+the loop around it. A term that is not in the tuple is not in the machine code at all, and the
+constant flags ``connectivity`` and ``sampling`` are resolved the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numba import njit
+
+from .lattice import RING, Lattice
+from .state import PottsState
+from .terms.base import HamiltonianTerm
+
+SAMPLING = ("boundary", "random")
+
+
+@njit(cache=True, inline="always")
+def _zero_delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
+    return 0.0
+
+
+def _chain(previous: Callable, kernel: Callable, index: int, compile_it: bool) -> Callable:
+    def chained(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
+        return previous(
+            labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params
+        ) + kernel(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params[index])
+
+    return njit(cache=True, inline="always")(chained) if compile_it else chained
+
+
+def fold_deltas(kernels: Sequence[Callable], compiled: bool = True) -> Callable:
+    """Sum of delta kernels as one function of ``(..., params)``, ``params[k]`` for kernel k.
+
+    With ``compiled=False`` the plain-Python bodies (``py_func``) are folded instead.
+    """
+    total = _zero_delta if compiled else _zero_delta.py_func
+    for index, kernel in enumerate(kernels):
+        total = _chain(total, kernel if compiled else kernel.py_func, index, compiled)
+    return total
+
+
+@njit(cache=True, inline="always")
+def keeps_bubbles_connected(labels, wrap_y, wrap_x, ring_dy, ring_dx, y, x, old, new):
+    """Local test that copying ``new`` into (y, x) keeps both bubbles 4-connected.
+
+    Losing bubble: walk the ring of the 8 nearest sites (consecutive ring sites are 4-adjacent)
+    and count the runs of ``old`` sites that contain an edge neighbour of i; if there is at most
+    one, every edge neighbour stays linked through the ring, so any path through i can be rerouted
+    and the bubble cannot split. Gaining bubble: i must share an edge with ``new``.
+
+    Limits: the test is sufficient, not necessary. It refuses copies whose two runs are joined
+    far away (a bubble wrapped around a hole or around the periodic box), which freezes such
+    configurations locally but never lets one split.
+    """
+    gains_by_edge = False
+    in_old = np.empty(8, dtype=np.bool_)
+    for k in range(8):
+        label = labels[wrap_y[y + ring_dy[k] + 3], wrap_x[x + ring_dx[k] + 3]]
+        in_old[k] = label == old
+        if k % 2 == 0 and label == new:
+            gains_by_edge = True
+    if not gains_by_edge:
+        return False
+    runs_touching_edge = 0
+    for start in range(8):
+        if in_old[start] and not in_old[(start + 7) % 8]:
+            touches_edge = False
+            k = start
+            while in_old[k % 8] and k < start + 8:
+                if k % 2 == 0:
+                    touches_edge = True
+                k += 1
+            if touches_edge:
+                runs_touching_edge += 1
+    return runs_touching_edge <= 1
+
+
+@njit(cache=True, inline="always")
+def apply_copy(
+    labels,
+    area,
+    perimeter,
+    sum_x,
+    sum_y,
+    unlike_count,
+    boundary_sites,
+    position_in_set,
+    n_boundary,
+    stencil_dy,
+    stencil_dx,
+    wrap_y,
+    wrap_x,
+    ring_dy,
+    ring_dx,
+    y,
+    x,
+    old,
+    new,
+):
+    """Copy ``new`` into site (y, x) (holding ``old``) and update every cache; returns B."""
+    ny, nx = labels.shape
+    # Each bubble receives or loses the site at the image nearest to its own centroid.
+    for bubble, sign in ((old, -1.0), (new, 1.0)):
+        centroid_x = sum_x[bubble] / area[bubble]
+        centroid_y = sum_y[bubble] / area[bubble]
+        sum_x[bubble] += sign * (x + nx * math.floor((centroid_x - x) / nx + 0.5))
+        sum_y[bubble] += sign * (y + ny * math.floor((centroid_y - y) / ny + 0.5))
+    area[old] -= 1
+    area[new] += 1
+    for k in range(stencil_dy.size):
+        label = labels[wrap_y[y + stencil_dy[k] + 3], wrap_x[x + stencil_dx[k] + 3]]
+        if label != old:
+            perimeter[old] -= 1
+            perimeter[label] -= 1
+        if label != new:
+            perimeter[new] += 1
+            perimeter[label] += 1
+    labels[y, x] = new
+    site = y * nx + x
+    count_here = 0
+    for k in range(8):
+        ry = wrap_y[y + ring_dy[k] + 3]
+        rx = wrap_x[x + ring_dx[k] + 3]
+        label = labels[ry, rx]
+        count_here += int(label != new)
+        change = int(label != new) - int(label != old)
+        if change != 0:
+            neighbour = ry * nx + rx
+            before = unlike_count[ry, rx]
+            unlike_count[ry, rx] = before + change
+            if before == 0:
+                boundary_sites[n_boundary] = neighbour
+                position_in_set[neighbour] = n_boundary
+                n_boundary += 1
+            elif before + change == 0:
+                slot = position_in_set[neighbour]
+                last = boundary_sites[n_boundary - 1]
+                boundary_sites[slot] = last
+                position_in_set[last] = slot
+                position_in_set[neighbour] = -1
+                n_boundary -= 1
+    before = unlike_count[y, x]
+    unlike_count[y, x] = count_here
+    if before == 0 and count_here > 0:
+        boundary_sites[n_boundary] = site
+        position_in_set[site] = n_boundary
+        n_boundary += 1
+    elif before > 0 and count_here == 0:
+        slot = position_in_set[site]
+        last = boundary_sites[n_boundary - 1]
+        boundary_sites[slot] = last
+        position_in_set[last] = slot
+        position_in_set[site] = -1
+        n_boundary -= 1
+    return n_boundary
+
+
+def _make_loop(
+    delta_total: Callable,
+    connected: Callable,
+    copy: Callable,
+    connectivity: bool,
+    boundary_sampling: bool,
+) -> Callable:
+    def sweep(
+        labels,
+        area,
+        perimeter,
+        sum_x,
+        sum_y,
+        unlike_count,
+        boundary_sites,
+        position_in_set,
+        n_boundary,
+        time,
+        end_time,
+        max_attempts,
+        temperature,
+        stencil_dy,
+        stencil_dx,
+        wrap_y,
+        wrap_x,
+        ring_dy,
+        ring_dx,
+        rng,
+        params,
+    ):
+        ny, nx = labels.shape
+        n_sites = ny * nx
+        attempts = 0
+        accepted = 0
+        while time < end_time and attempts < max_attempts:
+            # One uniform draw picks both the target (integer part) and the source among the
+            # 8 nearest (the next 3 bits of the fraction: >= 26 bits remain below 2^27 sites).
+            if boundary_sampling:
+                if n_boundary == 0:
+                    break
+                draw = rng.random() * n_boundary
+                index = int(draw)
+                site = boundary_sites[index]
+                time += 1.0 / n_boundary
+            else:
+                draw = rng.random() * n_sites
+                index = int(draw)
+                site = index
+                time += 1.0 / n_sites
+            k = int((draw - index) * 8.0)
+            attempts += 1
+            y = site // nx
+            x = site - y * nx
+            new = labels[wrap_y[y + ring_dy[k] + 3], wrap_x[x + ring_dx[k] + 3]]
+            old = labels[y, x]
+            if new == old or area[old] == 1:
+                continue
+            energy_change = delta_total(
+                labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params
+            )
+            if energy_change > 0.0:
+                if temperature <= 0.0 or rng.random() >= math.exp(-energy_change / temperature):
+                    continue
+            if connectivity and not connected(
+                labels, wrap_y, wrap_x, ring_dy, ring_dx, y, x, old, new
+            ):
+                continue
+            n_boundary = copy(
+                labels,
+                area,
+                perimeter,
+                sum_x,
+                sum_y,
+                unlike_count,
+                boundary_sites,
+                position_in_set,
+                n_boundary,
+                stencil_dy,
+                stencil_dx,
+                wrap_y,
+                wrap_x,
+                ring_dy,
+                ring_dx,
+                y,
+                x,
+                old,
+                new,
+            )
+            accepted += 1
+        return n_boundary, time, attempts, accepted
+
+    return sweep
+
+
+class Sweep:
+    """A compiled (or plain-Python reference) Metropolis sweep over a fixed tuple of terms.
+
+    Parameters
+    ----------
+    lattice : Lattice
+        Shape and energy stencil.
+    terms : sequence of HamiltonianTerm
+        The active terms, and only those.
+    temperature : float
+        T [J]; >= 0.
+    connectivity : bool
+        Apply the local connectivity test (default True).
+    sampling : {"boundary", "random"}
+        Target-site sampling (see the module docstring).
+    compiled : bool
+        False runs the same loop as plain Python (``py_func`` of every kernel): the reference
+        for tests and the benchmark baseline. Same random draws, same result.
+    """
+
+    def __init__(
+        self,
+        lattice: Lattice,
+        terms: Sequence[HamiltonianTerm],
+        temperature: float,
+        connectivity: bool = True,
+        sampling: str = "boundary",
+        compiled: bool = True,
+    ) -> None:
+        if not (isinstance(temperature, (int, float)) and math.isfinite(temperature)):
+            raise ValueError(
+                f"temperature = {temperature!r} is not allowed: expected a number >= 0"
+            )
+        if temperature < 0:
+            raise ValueError(f"temperature = {temperature!r} is not allowed: expected >= 0")
+        if sampling not in SAMPLING:
+            raise ValueError(f"sampling = {sampling!r} is not allowed: expected one of {SAMPLING}")
+        self.lattice = lattice
+        self.terms = tuple(terms)
+        self.temperature = float(temperature)
+        self.connectivity = bool(connectivity)
+        self.sampling = sampling
+        self.compiled = compiled
+        kernels = [term.delta_kernel() for term in self.terms]
+        delta_total = fold_deltas(kernels, compiled)
+        helpers = (keeps_bubbles_connected, apply_copy)
+        if not compiled:
+            helpers = tuple(h.py_func for h in helpers)
+        loop = _make_loop(delta_total, *helpers, self.connectivity, sampling == "boundary")
+        self._loop = njit(cache=True)(loop) if compiled else loop
+        self._ring_dy = RING[:, 0].copy()
+        self._ring_dx = RING[:, 1].copy()
+        self._stencil_dy = lattice.stencil[:, 0].copy()
+        self._stencil_dx = lattice.stencil[:, 1].copy()
+
+    def run(
+        self,
+        state: PottsState,
+        rng: np.random.Generator,
+        duration: float,
+        max_attempts: int = 2**62,
+    ) -> tuple[int, int]:
+        """Advance ``state`` in place by ``duration`` MCS (or ``max_attempts`` attempts).
+
+        Returns
+        -------
+        attempts, accepted : int
+            Copy attempts made and copies done.
+        """
+        params = tuple(term.parameters() for term in self.terms)
+        n_boundary, time, attempts, accepted = self._loop(
+            state.labels,
+            state.area,
+            state.perimeter,
+            state.sum_x,
+            state.sum_y,
+            state.unlike_count,
+            state.boundary_sites,
+            state.position_in_set,
+            state.n_boundary,
+            state.time,
+            state.time + duration,
+            max_attempts,
+            self.temperature,
+            self._stencil_dy,
+            self._stencil_dx,
+            self.lattice.wrap_y,
+            self.lattice.wrap_x,
+            self._ring_dy,
+            self._ring_dx,
+            rng,
+            params,
+        )
+        state.n_boundary = int(n_boundary)
+        state.time = float(time)
+        return int(attempts), int(accepted)
+
+    def total_energy(self, state: PottsState) -> float:
+        """Sum of the active terms' NumPy reference energies [J]."""
+        return float(sum(term.energy(state, self.lattice) for term in self.terms))

@@ -1,0 +1,69 @@
+"""Boundary energy: J per unlike neighbour pair over the lattice stencil (the foam line tension).
+
+.. math:: H_b = J \\sum_{\\langle i j \\rangle} (1 - \\delta_{s_i s_j})
+
+summed over unordered pairs with ``j - i`` in the stencil of :class:`~potts.lattice.Lattice`.
+A straight boundary at angle theta costs ``J * flat_line_tension(order, theta)`` per pixel of
+length at T = 0 (11 J at order 4); finite T lowers the effective tension.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numba import njit
+
+from ..lattice import Lattice
+from ..state import PottsState
+from .base import HamiltonianTerm
+
+
+@njit(cache=True, inline="always")
+def boundary_delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
+    """J * (unlike pairs after - unlike pairs before) around site (y, x).
+
+    The wrap tables are used everywhere, not only at the edges: a branch to direct offsets for
+    interior sites measured 2-3x slower (it defeats LLVM's unrolling of this loop).
+    """
+    stencil_dy, stencil_dx, coupling = params
+    change = 0
+    for k in range(stencil_dy.size):
+        neighbour = labels[wrap_y[y + stencil_dy[k] + 3], wrap_x[x + stencil_dx[k] + 3]]
+        change += int(neighbour != new) - int(neighbour != old)
+    return coupling * change
+
+
+class BoundaryEnergy(HamiltonianTerm):
+    """Line tension of the films as a lattice boundary energy.
+
+    Parameters
+    ----------
+    lattice : Lattice
+        Its stencil (``neighbour_order``) defines the pairs.
+    coupling : float
+        J, energy per unlike pair [energy unit; T is measured in the same unit]; > 0.
+    """
+
+    name = "boundary"
+
+    def __init__(self, lattice: Lattice, coupling: float = 1.0) -> None:
+        if not coupling > 0:
+            raise ValueError(f"boundary_energy = {coupling!r} is not allowed: expected > 0")
+        self.lattice = lattice
+        self.coupling = float(coupling)
+
+    def energy(self, state: PottsState, lattice: Lattice) -> float:
+        labels = state.labels
+        ordered_pairs = sum(
+            int(np.count_nonzero(labels != np.roll(labels, (-dy, -dx), axis=(0, 1))))
+            for dy, dx in lattice.stencil
+        )
+        return self.coupling * ordered_pairs / 2
+
+    def parameters(self) -> tuple:
+        stencil = self.lattice.stencil
+        return (stencil[:, 0].copy(), stencil[:, 1].copy(), self.coupling)
+
+    def _kernel(self) -> Callable:
+        return boundary_delta
