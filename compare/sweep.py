@@ -35,6 +35,7 @@ Examples
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import multiprocessing
 import os
@@ -250,10 +251,13 @@ def _dask_client(distributed: Any, scheduler: Any) -> tuple[Any, bool]:
     """A client for ``scheduler`` and whether we own it (and must close it)."""
     if isinstance(scheduler, distributed.Client):
         return scheduler, False
-    if isinstance(scheduler, str):
-        return distributed.Client(scheduler, set_as_default=False), True
-    if hasattr(scheduler, "scheduler_address"):  # LocalCluster, SpecCluster, ...
-        return distributed.Client(scheduler, set_as_default=False), True
+    if isinstance(scheduler, str) or hasattr(scheduler, "scheduler_address"):  # address, cluster
+        try:
+            return distributed.Client(scheduler, set_as_default=False), True
+        except OSError as error:  # includes the connection timeout
+            raise SweepConfigError(
+                f"--scheduler {scheduler!r}: could not reach a dask scheduler there ({error})"
+            ) from None
     raise SweepConfigError(
         f"--scheduler {scheduler!r} is not allowed: expected an address such as "
         "'tcp://127.0.0.1:8786', a distributed.Client or a dask cluster"
@@ -281,7 +285,10 @@ def _dask(todo: list[RunSpec], runner: Runner, scheduler: Any) -> Iterator[tuple
         for future in distributed.as_completed(futures, loop=client.loop):
             yield by_key[future.key], _outcome(future)
     finally:
-        client.cancel([f for f in futures if not f.done()])
+        pending = [future for future in futures if not future.done()]
+        with contextlib.suppress(Exception):  # the connection may be what failed
+            if pending:
+                client.cancel(pending)
         if owned:
             client.close()
 

@@ -7,6 +7,7 @@ top level so that spawned pool workers and dask workers can import them (``tests
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
@@ -158,13 +159,16 @@ def test_dask_local_cluster_gives_the_same_summaries_as_the_pool(specs, pool_res
     assert by_address.stats.computed == len(specs)
 
 
-def test_killed_sweep_resumes_with_only_the_missing_runs(tmp_path, call_log, reference):
+def test_killed_sweep_resumes_with_only_the_missing_runs(tmp_path, call_log):
+    # Ten runs of 0.3 s, killed once three are cached: seven runs (2.1 s) of headroom on a busy
+    # machine before "midway" would fail.
+    seeds = tuple(range(10))
     cache = tmp_path / "cache"
     code = (
         "import sys\n"
         "from compare.sweep import run_many\n"
         "from tests.compare.test_sweep import make_specs, slow_runner\n"
-        "run_many(make_specs(), workers=1, cache_dir=sys.argv[1], runner=slow_runner,"
+        "run_many(make_specs(range(10)), workers=1, cache_dir=sys.argv[1], runner=slow_runner,"
         " progress=False)\n"
     )
     env = {k: v for k, v in os.environ.items() if k != CALL_LOG}
@@ -179,16 +183,21 @@ def test_killed_sweep_resumes_with_only_the_missing_runs(tmp_path, call_log, ref
         child.kill()
         child.wait()
     finished = sorted(cache.glob("*.json"))
-    assert 3 <= len(finished) < len(SEEDS), "the sweep must be killed midway"
+    assert 3 <= len(finished) < len(seeds), "the sweep must be killed midway"
     for path in finished:  # atomic writes: every visible file is a complete record
         assert json.loads(path.read_text())["summary"]["model"] == "vertex"
 
-    resumed = run_many(make_specs(), workers=2, cache_dir=cache, runner=slow_runner, progress=False)
-    missing = len(SEEDS) - len(finished)
+    before = {path.name: path.stat().st_mtime_ns for path in finished}
+    resumed = run_many(
+        make_specs(seeds), workers=2, cache_dir=cache, runner=slow_runner, progress=False
+    )
+    missing = len(seeds) - len(finished)
     assert len(calls(call_log)) == missing
     assert (resumed.stats.cached, resumed.stats.computed) == (len(finished), missing)
-    # Same function of (seed, velocity) as the uninterrupted reference, only slower.
-    assert resumed == reference
+    assert all(cache.joinpath(name).stat().st_mtime_ns == t for name, t in before.items())
+    # An uninterrupted sweep of the same function of (seed, velocity), without the sleep.
+    uninterrupted = run_many(make_specs(seeds), workers=1, runner=synthetic_runner, progress=False)
+    assert resumed == uninterrupted
 
 
 def test_repeated_sweep_computes_nothing_and_corrupt_files_are_recomputed(
@@ -284,3 +293,30 @@ def test_unpicklable_runner_and_bad_specs_are_refused(specs):
         RunSpec(specs[0].scene.to_dict(), "vertex")
     with pytest.raises(SweepConfigError, match="expected a RunSpec"):
         run_many([("quick", "vertex")], workers=1, runner=synthetic_runner)
+
+
+def test_default_runner_failure_names_the_bad_model(specs):
+    # compare.api.run refuses the model before building anything, so this costs no simulation.
+    with pytest.raises(SweepError, match=r"--model 'lattice-boltzmann' is not allowed"):
+        run_many([RunSpec(specs[0].scene, "lattice-boltzmann")], workers=1, progress=False)
+
+
+def test_unreachable_scheduler_is_a_clear_error(specs):
+    dask = pytest.importorskip("dask")
+    pytest.importorskip("distributed")
+    # Nothing listens on the discard port; distributed retries until its connect timeout.
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        with pytest.raises(SweepConfigError, match=r"--scheduler 'tcp://127.0.0.1:9'.*not reach"):
+            run_many(specs, scheduler="tcp://127.0.0.1:9", runner=synthetic_runner, progress=False)
+
+
+def test_cli_options(monkeypatch, tmp_path):
+    monkeypatch.setenv("FOAMFLOW_CACHE", str(tmp_path / "runs"))
+    parser = argparse.ArgumentParser()
+    sweep.add_sweep_arguments(parser)
+    args = parser.parse_args(["--workers", "3", "--scheduler", "tcp://10.0.0.1:8786"])
+    assert (args.workers, args.scheduler) == (3, "tcp://10.0.0.1:8786")
+    assert args.cache_dir == tmp_path / "runs" and not args.no_cache
+    assert parser.parse_args([]).workers is None  # all cores
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--workers", "0"])
