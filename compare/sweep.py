@@ -43,8 +43,10 @@ import pickle
 import time
 import traceback
 import warnings
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from functools import cached_property
 from hashlib import sha256
@@ -224,9 +226,7 @@ def _in_process(todo: list[RunSpec], runner: Runner) -> Iterator[tuple[RunSpec, 
         yield spec, _execute(runner, spec.scene.to_dict(), spec.model)
 
 
-def _process_pool(
-    todo: list[RunSpec], runner: Runner, workers: int
-) -> Iterator[tuple[RunSpec, Outcome]]:
+def _check_picklable(runner: Runner) -> None:
     try:
         pickle.dumps(runner)
     except Exception as error:
@@ -234,17 +234,67 @@ def _process_pool(
             f"runner = {runner!r} is not allowed with workers > 1: it must be a picklable "
             f"top-level function ({error})"
         ) from None
+
+
+WORKER_DIED = "the worker process died while running it (crash, out of memory, or killed)"
+
+
+def _pool_round(
+    specs: list[RunSpec],
+    runner: Runner,
+    workers: int,
+    suspects: list[RunSpec],
+    not_started: list[RunSpec],
+) -> Iterator[tuple[RunSpec, Outcome]]:
+    """Run ``specs`` on one spawn pool with at most ``workers`` runs in flight.
+
+    When a worker process dies the pool is broken and every run in it fails with
+    BrokenProcessPool, the innocent ones too. Keeping only ``workers`` runs in flight narrows the
+    suspects to those, which are put in ``suspects``; runs never submitted go to ``not_started``.
+    """
     context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context)
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(specs)), mp_context=context)
+    waiting = deque(specs)
+    in_flight: dict[Future, RunSpec] = {}
     try:
-        futures = {
-            pool.submit(_execute, runner, spec.scene.to_dict(), spec.model): spec for spec in todo
-        }
-        for future in as_completed(futures):
-            yield futures[future], _outcome(future)
+        while waiting or in_flight:
+            while waiting and len(in_flight) < workers:
+                spec = waiting.popleft()
+                future = pool.submit(_execute, runner, spec.scene.to_dict(), spec.model)
+                in_flight[future] = spec
+            finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+            broken = False
+            for future in finished:
+                spec = in_flight.pop(future)
+                if isinstance(future.exception(), BrokenProcessPool):
+                    suspects.append(spec)
+                    broken = True
+                else:
+                    yield spec, _outcome(future)
+            if broken:
+                suspects.extend(in_flight.values())
+                not_started.extend(waiting)
+                return
     finally:
         # On Ctrl-C (or the caller abandoning us) drop the queued runs instead of waiting for them.
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _process_pool(
+    todo: list[RunSpec], runner: Runner, workers: int
+) -> Iterator[tuple[RunSpec, Outcome]]:
+    queue = todo
+    while queue:
+        suspects: list[RunSpec] = []
+        not_started: list[RunSpec] = []
+        yield from _pool_round(queue, runner, workers, suspects, not_started)
+        for spec in suspects:
+            # Alone in its own pool, a run that kills its worker again is the culprit.
+            died: list[RunSpec] = []
+            yield from _pool_round([spec], runner, 1, died, [])
+            if died:
+                yield spec, ("error", f"BrokenProcessPool: {WORKER_DIED}", "")
+        queue = not_started
 
 
 def _dask_client(distributed: Any, scheduler: Any) -> tuple[Any, bool]:
@@ -381,6 +431,7 @@ def run_many(
     elif workers == 1 or len(todo) == 1:
         outcomes = _in_process(todo, runner)
     else:
+        _check_picklable(runner)
         outcomes = _process_pool(todo, runner, workers)
     with tqdm(
         total=stats.total, initial=stats.cached, unit="run", desc="runs", disable=not progress

@@ -72,6 +72,12 @@ def failing_runner(scene: dict, model: str) -> dict:
     return synthetic_runner(scene, model)
 
 
+def crashing_runner(scene: dict, model: str) -> dict:
+    if scene["foam"]["seed"] == 4:
+        os._exit(3)  # the worker process dies, as on a segfault or under the OOM killer
+    return synthetic_runner(scene, model)
+
+
 def make_specs(seeds=SEEDS, model: str = "vertex") -> list[RunSpec]:
     return [
         RunSpec(
@@ -320,3 +326,15 @@ def test_cli_options(monkeypatch, tmp_path):
     assert parser.parse_args([]).workers is None  # all cores
     with pytest.raises(SystemExit):
         parser.parse_args(["--workers", "0"])
+
+
+def test_a_dying_worker_fails_only_its_own_run(tmp_path, specs, reference):
+    # A dead worker breaks the whole pool; the runs that were in flight are retried one by one,
+    # so only the run that kills its worker again is reported.
+    cache = tmp_path / "cache"
+    with pytest.raises(SweepError, match="worker process died") as raised:
+        run_many(specs, workers=2, cache_dir=cache, runner=crashing_runner, progress=False)
+    assert [failure.key for failure in raised.value.failures] == [specs[4].key]
+    assert raised.value.stats.computed == len(specs) - 1
+    cached = run_many(specs[:4] + specs[5:], workers=1, cache_dir=cache, progress=False)
+    assert cached.stats.computed == 0 and cached == reference[:4] + reference[5:]
