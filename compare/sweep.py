@@ -14,7 +14,9 @@ Backends
     A ``concurrent.futures.ProcessPoolExecutor`` with the ``spawn`` start method. ``fork`` would
     copy this process's threads (tqdm's monitor, numba's and LLVM's state, a dask client) into the
     children mid-flight, which can deadlock; ``spawn`` starts clean interpreters, which pay the
-    imports once and then load numba's on-disk cache (kernels are ``cache=True``).
+    imports once and then load numba's on-disk cache (kernels are ``cache=True``). A worker that
+    dies (segfault, out of memory) breaks the whole pool; the runs then in flight are retried one
+    at a time so that only the run that kills its worker again is reported as failed.
 ``scheduler="tcp://host:port"`` (or a ``distributed.Client`` or a cluster object)
     dask.distributed, an optional dependency (``pip install 'foamflow[sweep]'``); ``workers`` is
     then ignored, the cluster decides. Results come back to this process, which writes the cache,
@@ -194,7 +196,11 @@ class RunSpec:
 
 
 def default_runner(scene: dict[str, Any], model: str) -> dict[str, Any]:
-    """Rebuild the scene from its dict and run one model on it: ``compare.api.run(...).summary``."""
+    """Rebuild the scene from its dict and run one model on it: ``compare.api.run(...).summary``.
+
+    The summary's ``scene_source`` is ``"<dict>"``: the source name is not part of the run's
+    content (two files with the same content share one cached result).
+    """
     from .api import run
 
     return run(resolve(scene), model).summary
