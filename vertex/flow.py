@@ -71,7 +71,9 @@ def walk_line(mesh: Mesh, x_line: float) -> np.ndarray:
             loop = np.array(path[index:], dtype=np.int64)
             wraps = (y - y_then) / box_y
             if abs(wraps - 1.0) > 1e-6:
-                raise LineError(f"the walk near x = {x_line!r} closed after {wraps:.3f} box heights")
+                raise LineError(
+                    f"the walk near x = {x_line!r} closed after {wraps:.3f} box heights"
+                )
             return loop
         visited[vertex] = (len(path), y)
         path.append(vertex)

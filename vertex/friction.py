@@ -81,7 +81,9 @@ class PlateFriction:
         self, force: np.ndarray, half_edge_vectors: np.ndarray, vertex_half_edges: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Plain-NumPy velocities (V, 2) [U] and mobilities (V,) [U / (gamma h)]."""
-        length = np.maximum(friction_length(force, half_edge_vectors, vertex_half_edges), self.min_length)
+        length = np.maximum(
+            friction_length(force, half_edge_vectors, vertex_half_edges), self.min_length
+        )
         norm = np.linalg.norm(force, axis=1)
         if self.is_linear:
             mobility = 1.0 / (self.coefficient * length)

@@ -343,7 +343,51 @@ def _minimise(
     if np.any(work.areas <= 0):
         mesh.positions[:] = start
         stepper.evaluate(mesh, face_first)
-    return float(np.max(np.linalg.norm(work.force[free], axis=1)))
+    residual = float(np.max(np.linalg.norm(work.force[free], axis=1)))
+    if residual >= tolerance:
+        # Near 1e-6 the energy changes fall below its rounding error (E ~ 1e2, dE ~ F^2/K), so
+        # L-BFGS's line search stalls; Newton-Krylov on F = 0 needs forces only.
+        residual = _newton_polish(mesh, face_first, stepper, free, tolerance, residual)
+    return residual
+
+
+def _newton_polish(
+    mesh: Mesh,
+    face_first: np.ndarray,
+    stepper: Stepper,
+    free: np.ndarray,
+    tolerance: float,
+    residual: float,
+) -> float:
+    from scipy.optimize import NoConvergence, newton_krylov
+
+    work = stepper.work
+    start = mesh.positions.copy()
+
+    def force(flat: np.ndarray) -> np.ndarray:
+        mesh.positions[free] = flat.reshape(-1, 2)
+        stepper.evaluate(mesh, face_first)
+        return work.force[free].ravel().copy()
+
+    try:
+        solution = newton_krylov(
+            force, mesh.positions[free].ravel(), f_tol=tolerance / 4.0, maxiter=50
+        )
+    except (NoConvergence, ValueError, FloatingPointError) as failure:
+        solution = (
+            failure.args[0] if failure.args and isinstance(failure.args[0], np.ndarray) else None
+        )
+    if solution is None:
+        mesh.positions[:] = start
+        stepper.evaluate(mesh, face_first)
+        return residual
+    force(solution)
+    polished = float(np.max(np.linalg.norm(work.force[free], axis=1)))
+    if polished > residual or np.any(work.areas <= 0):
+        mesh.positions[:] = start
+        stepper.evaluate(mesh, face_first)
+        return residual
+    return polished
 
 
 def _energy_from_work(term: ForceTerm, mesh: Mesh, work: Workspace) -> float:
@@ -413,7 +457,9 @@ def relax(
         residual = _minimise(mesh, face_first, stepper, free, tolerance, 20_000)
         if t1 is None or np.min(stepper.work.edge_lengths) >= t1.epsilon:
             break
-    return RelaxReport(residual, steps, records, bool(residual < tolerance), "linear dynamics + L-BFGS")
+    return RelaxReport(
+        residual, steps, records, bool(residual < tolerance), "linear dynamics + L-BFGS"
+    )
 
 
 def relax_with_line_fixed(

@@ -257,7 +257,14 @@ def power_friction(
     """Velocities of the power-law friction |v| = (|F| / (k S))^(1/exponent), in place."""
     CALLS["power_friction"] += 1
     _power_friction(
-        force, edge_vectors, vertex_half_edges, coefficient, exponent, min_length, velocity, mobility
+        force,
+        edge_vectors,
+        vertex_half_edges,
+        coefficient,
+        exponent,
+        min_length,
+        velocity,
+        mobility,
     )
 
 

@@ -241,14 +241,18 @@ class VertexModel:
                 if progress is not None:
                     progress(state.time - start, duration)
         notes = self._notes()
-        return VertexResult(sampler.table(), list(self.t1_events), list(self.line_events), notes, state)
+        return VertexResult(
+            sampler.table(), list(self.t1_events), list(self.line_events), notes, state
+        )
 
     def _sample(self, sampler: Sampler, dt: float) -> None:
         state, stepper = self.state, self.stepper
         stepper.evaluate(self.mesh, state.face_first)
         work = stepper.work
         if state.line_vertices.size and stepper.flow_velocity is not None:
-            kernels.drive_line(state.line_vertices, stepper.flow_velocity, work.velocity, work.mobility)
+            kernels.drive_line(
+                state.line_vertices, stepper.flow_velocity, work.velocity, work.mobility
+            )
         sampler.sample(
             self.mesh,
             state.face_first,

@@ -1,4 +1,4 @@
-"""The plain-NumPy reference of one vertex step (same algorithm as :class:`vertex.integrate.Stepper`).
+"""The plain-NumPy reference of one vertex step (same algorithm as vertex.integrate.Stepper).
 
 Readable and slow: geometry from :class:`vertex.geometry.Geometry`, forces and stiffness from the
 terms' NumPy methods, velocities from :meth:`PlateFriction.velocity`. A test checks that one step

@@ -45,7 +45,13 @@ class ReducedUnits:
     friction_exponent: float = 2.0 / 3.0
 
     def __post_init__(self) -> None:
-        for name in ("bubble_area", "gap", "surface_tension", "liquid_viscosity", "friction_prefactor"):
+        for name in (
+            "bubble_area",
+            "gap",
+            "surface_tension",
+            "liquid_viscosity",
+            "friction_prefactor",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} = {value!r} is not allowed: must be a finite number > 0")

@@ -6,7 +6,12 @@ from .spec import Key
 
 VERTEX = {
     "time_step_safety": Key(
-        "float", 0.5, low=0.0, high=1.0, low_open=True, doc="dt as a fraction of the stability limit"
+        "float",
+        0.5,
+        low=0.0,
+        high=1.0,
+        low_open=True,
+        doc="dt as a fraction of the stability limit",
     ),
     "max_displacement": Key(
         "float",
@@ -18,7 +23,20 @@ VERTEX = {
         doc="largest vertex move per step, as a fraction of epsilon",
     ),
     "relax_tolerance": Key(
-        "float", 1e-9, low=0.0, low_open=True, units="gamma h", doc="relaxation stops below this force"
+        "float",
+        1e-9,
+        low=0.0,
+        low_open=True,
+        units="gamma h",
+        doc="relaxation stops below this force",
     ),
     "relax_max_steps": Key("int", 200_000, low=1, doc="give up relaxing after this many steps"),
+    "dt_max": Key(
+        "float",
+        0.05,
+        low=0.0,
+        low_open=True,
+        units="sqrt(bubble_area) / U (reduced time)",
+        doc="upper bound of the time step (bounds it when the foam is at rest)",
+    ),
 }

@@ -74,7 +74,10 @@ def _root(parent: np.ndarray, i: int) -> int:
 
 
 def honeycomb(nx: int, ny: int, area: float = 1.0) -> Mesh:
-    """Periodic honeycomb of pointy-top hexagons of the given area; ny even, box (nx w, ny 1.5 a)."""
+    """Periodic honeycomb of pointy-top hexagons of the given area (ny even).
+
+    The box is (nx w, ny 1.5 a), w = sqrt(3) a the width of a hexagon of side a.
+    """
     side = HEX_SIDE * np.sqrt(area)
     width = np.sqrt(3.0) * side
     box = np.array([nx * width, ny * 1.5 * side])

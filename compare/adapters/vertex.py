@@ -1,0 +1,252 @@
+"""Vertex-model adapter: scene (SI) + FoamNetwork -> relaxed, flowing VertexModel -> ModelRun (SI).
+
+Unit conversion goes through :class:`vertex.units.ReducedUnits` (length sqrt(A), force gamma h,
+velocity U = (gamma h / (k sqrt(A)))^(1/beta), time sqrt(A)/U, pressure gamma/sqrt(A)).
+Only the effects the scene lists become terms; an absent ``effects.friction`` is replaced by linear
+friction with k = 1 (an overdamped relaxation dynamics) and said so in the notes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from vertex import (
+    GasPressure,
+    LineTension,
+    Mesh,
+    PlateFriction,
+    ReducedUnits,
+    T1Settings,
+    TimeStepRule,
+    VertexModel,
+    relax,
+)
+from vertex.geometry import bubble_polygons, face_first_half_edges, half_edge_vectors
+
+from ..foam.network import FoamNetwork
+from ..result import T1_COLUMNS, ModelRun, empty_t1_table
+from ..scene import Scene
+from ..schema.core import FRICTION, T1, TENSION
+
+__all__ = ["run_vertex", "scene_units", "draw_mesh"]
+
+
+def _get(scene: Scene, section: str, key: str, defaults: dict) -> Any:
+    return scene[f"{section}.{key}"] if scene.has(section) else defaults[key].default
+
+
+def scene_units(scene: Scene) -> ReducedUnits:
+    """The reduced units of a scene (schema defaults for absent tension/friction tables)."""
+    return ReducedUnits(
+        bubble_area=scene["foam.bubble_area"],
+        gap=scene["foam.gap"],
+        surface_tension=_get(scene, "effects.tension", "surface_tension", TENSION),
+        liquid_viscosity=_get(scene, "effects.friction", "liquid_viscosity", FRICTION),
+        friction_prefactor=_get(scene, "effects.friction", "prefactor", FRICTION),
+        friction_exponent=_get(scene, "effects.friction", "exponent", FRICTION),
+    )
+
+
+def _mesh(network: FoamNetwork) -> Mesh:
+    return Mesh(
+        network.box,
+        network.positions,
+        network.edge_vertices,
+        network.edge_shift,
+        network.half_edge_face,
+        network.half_edge_next,
+        network.target_area,
+        network.large_bubble,
+    )
+
+
+def run_vertex(
+    scene: Scene,
+    network: FoamNetwork,
+    progress: Callable[[float, float], None] | None = None,
+) -> ModelRun:
+    """Relax (when ``run.relax``) and run the vertex model on ``network`` as ``scene`` says.
+
+    Parameters
+    ----------
+    scene : Scene
+    network : FoamNetwork
+        Lengths in sqrt(foam.bubble_area), the vertex model's length unit.
+    progress : callable, optional
+        ``progress(elapsed_s, duration_s)``.
+
+    Returns
+    -------
+    ModelRun
+        Trajectory in SI (m, s, m/s, Pa), T1 events with times in s.
+    """
+    units = scene_units(scene)
+    notes: list[str] = []
+    terms: list = []
+    if scene.has("effects.tension"):
+        terms.append(LineTension(1.0))
+    if scene.has("effects.pressure"):
+        terms.append(GasPressure(units.gas_modulus(scene["effects.pressure.reference_pressure"])))
+    min_length = _get(scene, "effects.friction", "min_length", FRICTION)
+    if scene.has("effects.friction"):
+        friction = PlateFriction(scene["effects.friction.exponent"], 1.0, min_length)
+    else:
+        friction = PlateFriction(1.0, 1.0, min_length)
+        notes.append("no effects.friction: linear friction with k = 1 (overdamped relaxation)")
+    t1 = None
+    if scene.has("effects.t1"):
+        t1 = T1Settings(
+            scene["effects.t1.epsilon"],
+            scene["effects.t1.new_length_ratio"],
+            scene["effects.t1.per_step"],
+        )
+    epsilon = t1.epsilon if t1 is not None else T1["epsilon"].default
+    rule = TimeStepRule(
+        safety=scene["vertex.time_step_safety"],
+        max_displacement=scene["vertex.max_displacement"],
+        displacement_scale=epsilon,
+        dt_max=scene["vertex.dt_max"],
+    )
+    mesh = _mesh(network)
+    extra: dict[str, Any] = {"units_si": units.as_dict(), "friction_exponent": friction.exponent}
+    if scene["run.relax"] and terms:
+        report = relax(
+            mesh,
+            face_first_half_edges(mesh),
+            tuple(terms),
+            tolerance=scene["vertex.relax_tolerance"],
+            max_steps=scene["vertex.relax_max_steps"],
+            t1=t1,
+            friction=friction,
+            rule=rule,
+        )
+        extra["relax"] = {
+            "residual_force_gamma_h": report.residual,
+            "converged": report.converged,
+            "steps": report.steps,
+            "t1": sum(not r.refused for r in report.t1_records),
+            "method": report.method,
+        }
+        if not report.converged:
+            notes.append(f"relaxation stopped at max |F| = {report.residual:.3g} gamma h")
+    has_flow = scene.has("effects.flow")
+    v0_si = scene["effects.flow.velocity"] if has_flow else 0.0
+    v0 = v0_si / units.velocity
+    model = VertexModel(mesh, tuple(terms), friction, rule, t1, v0 if has_flow else None)
+    duration = scene["run.duration"] / units.time
+
+    def report_progress(elapsed: float, total: float) -> None:
+        if progress is not None:
+            progress(elapsed * units.time, total * units.time)
+
+    result = model.run(duration, scene["run.samples"], report_progress)
+    notes.extend(result.notes)
+    state = result.state
+    trajectory = _trajectory_si(result.samples, units)
+    events = [e for e in result.t1_events if not e["refused"]]
+    if events:
+        t1_table = pd.DataFrame(events)[list(T1_COLUMNS)]
+        t1_table["time"] = t1_table["time"] * units.time
+    else:
+        t1_table = empty_t1_table()
+    dt_mean = state.dt_sum / max(state.steps, 1)
+    extra.update(
+        {
+            "capillary_number": units.capillary_number(v0_si),
+            "v0_reduced": v0,
+            "gas_modulus": terms[-1].gas_modulus if scene.has("effects.pressure") else None,
+            "dt_reduced": {"min": state.dt_min, "mean": dt_mean, "max": state.dt_max},
+            "dt_seconds": {
+                "min": state.dt_min * units.time,
+                "mean": dt_mean * units.time,
+                "max": state.dt_max * units.time,
+            },
+            "t1_refused": state.t1_refused,
+            "line_events": [
+                {"time": e["time"] * units.time, "reason": e["reason"]} for e in result.line_events
+            ],
+            "large_bubble_reaches_line": "L re-walked on the far side of the box, run continues",
+        }
+    )
+    final = model.mesh
+    reference_pressure = (
+        scene["effects.pressure.reference_pressure"] if scene.has("effects.pressure") else 1.0
+    )
+    return ModelRun(
+        model="vertex",
+        trajectory=trajectory,
+        t1_events=t1_table,
+        flow_velocity=v0_si,
+        units={"length": "m", "time": "s", "velocity": "m/s", "pressure": "Pa"},
+        length_scale=units.length,
+        steps=state.steps,
+        window_end=None,
+        notes=notes,
+        summary_extra=extra,
+        draw=lambda ax: draw_mesh(ax, final, units.length, reference_pressure),
+        state=state,
+    )
+
+
+def _trajectory_si(samples: dict[str, np.ndarray], units: ReducedUnits) -> pd.DataFrame:
+    scale = {
+        "time": units.time,
+        "lb_x": units.length,
+        "lb_y": units.length,
+        "mean_foam_vx": units.velocity,
+        "mean_foam_vy": units.velocity,
+        "lb_pressure": units.pressure,
+        "mean_pressure": units.pressure,
+        "pressure_std": units.pressure,
+        "lb_area": units.length**2,
+        "total_film_length": units.length,
+        "max_vertex_speed": units.velocity,
+        "dt": units.time,
+    }
+    table = pd.DataFrame({k: v * scale.get(k, 1.0) for k, v in samples.items()})
+    for column in ("lb_sides", "t1_total", "t1_lb"):
+        table[column] = table[column].fillna(-1).astype(int)
+    return table
+
+
+def draw_mesh(ax: Any, mesh: Mesh, length: float = 1.0, reference_pressure: float = 1.0) -> None:
+    """Draw the foam wrapped into the box: films, bubbles coloured by pressure, LB outlined.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    length : float
+        Metres per reduced length (axes in m).
+    reference_pressure : float
+        P0 [Pa]: bubbles are coloured by P_k = P0 A_k0 / A_k.
+    """
+    from matplotlib.collections import LineCollection, PolyCollection
+
+    from vertex.geometry import Geometry
+
+    box = mesh.box
+    polygons = bubble_polygons(mesh)
+    areas = Geometry.from_mesh(mesh).areas
+    shifted = []
+    for poly in polygons:
+        centre = poly.mean(axis=0)
+        shifted.append((poly - box * np.floor(centre / box)) * length)
+    pressure = reference_pressure * mesh.target_area / areas
+    faces = PolyCollection(shifted, array=pressure, cmap="coolwarm", edgecolors="none")
+    ax.add_collection(faces)
+    vectors = half_edge_vectors(mesh)[0::2]
+    tails = np.mod(mesh.positions[mesh.edge_vertices[:, 0]], box)
+    segments = np.stack([tails, tails + vectors], axis=1) * length
+    ax.add_collection(LineCollection(segments, colors="k", linewidths=0.6))
+    if mesh.large_bubble >= 0:
+        outline = shifted[mesh.large_bubble]
+        closed = np.vstack([outline, outline[:1]])
+        ax.plot(closed[:, 0], closed[:, 1], color="gold", linewidth=2.5)
+    ax.set_xlim(0, box[0] * length)
+    ax.set_ylim(0, box[1] * length)
+    ax.set_aspect("equal")
+    ax.figure.colorbar(faces, ax=ax, label="pressure [Pa]", shrink=0.7)
