@@ -61,12 +61,16 @@ def bubble_containing(net: FoamNetwork, point: np.ndarray) -> int:
     return int(order[0])
 
 
-def _grow_cluster(net: FoamNetwork, point: np.ndarray, size: int) -> list[int]:
-    """Bubbles of a compact connected cluster grown from the one containing ``point``."""
+def _grow_cluster(
+    net: FoamNetwork, point: np.ndarray, size: int, forced: set[int] = frozenset()
+) -> list[int]:
+    """Bubbles of a compact connected cluster grown from the one containing ``point``.
+
+    Bubbles in ``forced`` are taken as soon as they touch the cluster.
+    """
     distance = periodic_distance(net.centroids(), point, net.box)
-    pairs = net.bubble_neighbours()
     neighbours = [set() for _ in range(net.n_bubbles)]
-    for a, b in pairs:
+    for a, b in net.bubble_neighbours():
         if a != b:
             neighbours[a].add(int(b))
             neighbours[b].add(int(a))
@@ -75,12 +79,49 @@ def _grow_cluster(net: FoamNetwork, point: np.ndarray, size: int) -> list[int]:
     frontier = set(neighbours[cluster[0]])
     while len(cluster) < size:
         # Nearest to the point first; the index breaks exact ties reproducibly.
-        nearest = min(frontier, key=lambda k: (distance[k], k))
+        nearest = min(frontier, key=lambda k: (k not in forced, distance[k], k))
         cluster.append(nearest)
         members.add(nearest)
         frontier |= neighbours[nearest]
         frontier -= members
     return cluster
+
+
+def _corners_left(net: FoamNetwork, cluster: list[int]) -> np.ndarray:
+    """Number of trivalent corners each bubble keeps once ``cluster`` is merged, shape (F,).
+
+    A corner of an outside bubble disappears when the two other bubbles at that vertex are both
+    merged. A bubble left with fewer than three corners would become a flat 2-gon (or, when it
+    is enclosed by the cluster, vanish into a hole): such bubbles must be merged too.
+    """
+    in_cluster = np.zeros(net.n_bubbles, dtype=bool)
+    in_cluster[cluster] = True
+    tails = net.half_edge_tail()
+    merged_at_vertex = np.bincount(
+        tails, weights=in_cluster[net.half_edge_face], minlength=net.n_vertices
+    )
+    kept = ~in_cluster[net.half_edge_face] & (merged_at_vertex[tails] != 2)
+    return np.bincount(net.half_edge_face, weights=kept, minlength=net.n_bubbles)
+
+
+def _valid_cluster(net: FoamNetwork, point: np.ndarray, size: int) -> tuple[list[int], list[int]]:
+    """A cluster of ``size`` bubbles leaving every outside bubble at least three corners."""
+    forced: set[int] = set()
+    for _ in range(size + 1):
+        cluster = _grow_cluster(net, point, size, forced)
+        outside = np.ones(net.n_bubbles, dtype=bool)
+        outside[cluster] = False
+        starved = set(np.flatnonzero(outside & (_corners_left(net, cluster) < 3)).tolist())
+        if not starved:
+            return cluster, sorted(forced)
+        if starved <= forced:
+            break
+        forced |= starved
+    raise ValueError(
+        f"no compact cluster of {size} bubbles around the point leaves every outside bubble "
+        "with three corners or more (it would enclose bubbles or wrap around the box): choose "
+        "another large_bubble.area_ratio or position"
+    )
 
 
 def merge_large_bubble(
@@ -89,7 +130,10 @@ def merge_large_bubble(
     """Merge the ``round(area_ratio)`` bubbles nearest a point into one large bubble.
 
     The cluster starts with the bubble containing the point and grows by the neighbouring bubble
-    whose centroid is nearest the point (periodic distance), so it is compact and connected.
+    whose centroid is nearest the point (periodic distance), so it is compact and connected. An
+    outside bubble that would keep fewer than three corners (a future 2-gon, or a bubble the
+    cluster encloses) is taken into the cluster as soon as it touches it and the growth is
+    redone, so the count stays ``round(area_ratio)``; ``meta`` lists such "forced" bubbles.
     The films inside it are removed, then every vertex left with two films is removed and its
     two edges joined (image offsets summed), so the result is trivalent again.
 
@@ -123,7 +167,7 @@ def merge_large_bubble(
             f"area_ratio = {area_ratio!r} is not allowed: it would merge {size} of the "
             f"{net.n_bubbles} bubbles; at most {net.n_bubbles - 1} can be merged"
         )
-    cluster = _grow_cluster(net, point, size)
+    cluster, forced = _valid_cluster(net, point, size)
     merged = _merge_faces(net, np.array(cluster))
     problems = network_invariants(
         merged.box,
@@ -145,6 +189,7 @@ def merge_large_bubble(
         "area_ratio": float(area_ratio),
         "position": [float(p) for p in position],
         "merged_bubbles": [int(k) for k in cluster],
+        "forced_bubbles": forced,
         "bubble_index_map": merged.meta.pop("_bubble_index_map"),
         "sides": int(merged.sides()[merged.large_bubble]),
         "removed_vertices": net.n_vertices - merged.n_vertices,

@@ -140,3 +140,17 @@ def test_bad_inputs_are_refused_by_name():
         merge_large_bubble(net, 30, (0.5, 0.5))
     with pytest.raises(ValueError, match="already has a large bubble"):
         inflate_large_bubble(inflate_large_bubble(net, 4, (0.5, 0.5)), 4, (0.5, 0.5))
+
+
+def test_bubble_that_would_become_a_2_gon_is_merged_too():
+    # Found in a 200-case scan: growing 50 bubbles here leaves one outside bubble with only two
+    # corners (a flat 2-gon of area 0). It is forced into the cluster; the count stays 50.
+    net = voronoi(24, 14, 0, 0)
+    merged = merge_large_bubble(net, 50, (0.6060291399914127, 0.7287670644230144))
+    check_network(merged)
+    record = merged.meta["large_bubble"]
+    assert record["forced_bubbles"] and set(record["forced_bubbles"]) <= set(
+        record["merged_bubbles"]
+    )
+    assert len(record["merged_bubbles"]) == 50
+    assert merged.sides().min() >= 3
