@@ -225,7 +225,9 @@ def _merge_faces(net: FoamNetwork, cluster: np.ndarray) -> FoamNetwork:
     kept = np.flatnonzero(~removed)
     degree = np.bincount(tails[kept], minlength=net.n_vertices)
     if np.any((degree == 1) | (degree > 3)):
-        raise ValueError("merging left a vertex of degree 1: the input network is not valid")
+        raise ValueError(
+            "merging left a vertex of degree 1 or above 3: the input network is not valid"
+        )
     shift = np.empty((2 * net.n_edges, 2), dtype=np.int64)
     shift[0::2], shift[1::2] = net.edge_shift, -net.edge_shift
     heads = net.edge_vertices.ravel()[np.arange(2 * net.n_edges) ^ 1]
@@ -245,19 +247,17 @@ def _merge_faces(net: FoamNetwork, cluster: np.ndarray) -> FoamNetwork:
         chain_last[h], chain_shift[h] = last, total
     if covered != kept.size:
         raise ValueError("merging left a closed loop of films with no trivalent vertex")
-    edge_of, first_of_edge = {}, []
+    # Each chain and its reverse (starting at the twin of its last half-edge) form one edge.
+    n_edges = 0
     for h in sorted(chain_last):
-        reverse = chain_last[h] ^ 1
-        if reverse in edge_of:
+        if h in chain_of_start:
             continue
-        chain_of_start[h] = 2 * len(first_of_edge)
-        chain_of_start[reverse] = 2 * len(first_of_edge) + 1
-        edge_of[h] = len(first_of_edge)
-        first_of_edge.append(h)
+        chain_of_start[h] = 2 * n_edges
+        chain_of_start[chain_last[h] ^ 1] = 2 * n_edges + 1
+        n_edges += 1
 
     vertex_kept = degree == 3
     new_vertex = np.cumsum(vertex_kept) - 1
-    n_edges = len(first_of_edge)
     edge_vertices = np.empty((n_edges, 2), dtype=np.int64)
     edge_shift = np.empty((n_edges, 2), dtype=np.int64)
     half_edge_face = np.empty(2 * n_edges, dtype=np.int64)

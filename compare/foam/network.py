@@ -20,6 +20,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 __all__ = ["FoamNetwork", "polygon_centroid", "signed_area"]
 
@@ -179,10 +182,6 @@ class FoamNetwork:
             If a polygon is clockwise, or a side has no twin side (the polygons do not tile the
             torus edge-to-edge).
         """
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-        from scipy.spatial import cKDTree
-
         box = np.asarray(box, dtype=float)
         target_area = np.asarray(target_area, dtype=float)
         if len(polygons) != target_area.shape[0]:
