@@ -1,0 +1,90 @@
+"""The line L, plug flow below threshold (acceptance 6), migration above it (7), dt halving (8).
+
+Foam: 12 x 8 honeycomb (P0 = 100 reduced, epsilon 0.05, epsilon' 0.075, exponent 2/3) with one
+bubble's reference area set to 7 and relaxed (it stays a 6-sided, stretched hexagon: no T1 is
+needed at this ratio). Smaller than the prototype's 24 x 14 with an LB of 20, so the threshold
+sits elsewhere: measured plug flow at v0 = 0.05 and migration at v0 = 0.3 and 0.6.
+"""
+
+import numpy as np
+import pytest
+
+from vertex import (
+    GasPressure,
+    LineTension,
+    PlateFriction,
+    T1Settings,
+    TimeStepRule,
+    VertexModel,
+    relax,
+)
+from vertex.flow import walk_line
+from vertex.geometry import face_first_half_edges, half_edge_vectors
+
+from .conftest import honeycomb
+
+TERMS = (LineTension(1.0), GasPressure(100.0))
+T1 = T1Settings(0.05, 1.5, "one")
+
+
+@pytest.fixture(scope="module")
+def foam_with_lb():
+    mesh = honeycomb(12, 8)
+    mesh.large_bubble = 4 * 12 + 3
+    mesh.target_area[mesh.large_bubble] = 7.0
+    relax(mesh, face_first_half_edges(mesh), TERMS, tolerance=1e-7, t1=T1)
+    return mesh
+
+
+def _window(mesh, v0, safety=0.5, lengths=8.0):
+    model = VertexModel(mesh, TERMS, PlateFriction(2.0 / 3.0), TimeStepRule(safety=safety), T1, v0)
+    result = model.run(lengths / v0, 120)
+    s = result.samples
+    start = np.searchsorted(s["time"], s["time"][-1] / 3)  # after the transient
+    span = s["time"][-1] - s["time"][start]
+    lb_velocity = (s["lb_x"][-1] - s["lb_x"][start]) / span
+    lb_t1 = s["t1_lb"][-1] - s["t1_lb"][start]
+    return lb_velocity, lb_t1, result
+
+
+def test_walk_is_a_connected_loop_wrapping_once_in_y():
+    mesh = honeycomb(8, 6)
+    line = walk_line(mesh, 5.0)
+    vectors = half_edge_vectors(mesh)
+    heads = mesh.half_edge_tail() ^ 0
+    rise = 0.0
+    for a, b in zip(line, np.roll(line, -1), strict=True):
+        steps = [h for h in mesh.vertex_half_edges[a] if mesh.half_edge_tail()[h ^ 1] == b]
+        assert steps, f"L vertices {a} and {b} are not joined by an edge"
+        rise += vectors[steps[0], 1]
+    assert rise == pytest.approx(mesh.box[1], rel=1e-12)
+    assert np.all(np.abs(mesh.positions[line, 0] - 5.0) < 1.0)
+    assert heads.size
+
+
+def test_plug_flow_below_threshold(foam_with_lb):
+    # Acceptance 6: LB moves at v0 within 1 % after the transient, no LB T1 in the window.
+    lb_velocity, lb_t1, result = _window(foam_with_lb, 0.05, lengths=6.0)
+    assert lb_velocity == pytest.approx(0.05, rel=0.01)
+    assert lb_t1 == 0
+    foam = np.nanmean(result.samples["mean_foam_vx"][40:])
+    assert foam == pytest.approx(0.05, rel=0.01)
+
+
+def test_migration_above_threshold_grows_with_v0(foam_with_lb):
+    # Acceptance 7: faster than v0 with recurring LB T1s; the relative velocity grows with v0.
+    relative = []
+    for v0 in (0.3, 0.6):
+        lb_velocity, lb_t1, _ = _window(foam_with_lb, v0)
+        assert lb_velocity > 1.02 * v0
+        assert lb_t1 >= 2
+        relative.append((lb_velocity - v0) / v0)
+    assert relative[1] > relative[0]
+
+
+def test_halving_the_time_step_changes_relative_velocity_little(foam_with_lb):
+    # Acceptance 8 at v0 = 0.3 (the stiffness limit sets dt here, so safety halves dt).
+    full, _, run_full = _window(foam_with_lb, 0.3, safety=0.5)
+    half, _, run_half = _window(foam_with_lb, 0.3, safety=0.25)
+    assert run_half.state.dt_sum / run_half.steps < 0.6 * run_full.state.dt_sum / run_full.steps
+    assert abs((half - 0.3) - (full - 0.3)) < 0.02 * abs(full - 0.3)
