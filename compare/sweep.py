@@ -47,7 +47,13 @@ import traceback
 import warnings
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import (
+    ALL_COMPLETED,
+    FIRST_COMPLETED,
+    Future,
+    ProcessPoolExecutor,
+    wait,
+)
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -242,6 +248,10 @@ def _check_picklable(runner: Runner) -> None:
         ) from None
 
 
+def _broke(future: Future) -> bool:
+    return isinstance(future.exception(), BrokenProcessPool)
+
+
 WORKER_DIED = "the worker process died while running it (crash, out of memory, or killed)"
 
 
@@ -264,21 +274,25 @@ def _pool_round(
     in_flight: dict[Future, RunSpec] = {}
     try:
         while waiting or in_flight:
-            while waiting and len(in_flight) < workers:
-                spec = waiting.popleft()
-                future = pool.submit(_execute, runner, spec.scene.to_dict(), spec.model)
-                in_flight[future] = spec
-            finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
             broken = False
+            try:
+                while waiting and len(in_flight) < workers:
+                    spec = waiting[0]
+                    future = pool.submit(_execute, runner, spec.scene.to_dict(), spec.model)
+                    in_flight[future] = waiting.popleft()
+            except BrokenProcessPool:  # a worker died since the last wait
+                broken = True
+            finished, _ = wait(in_flight, return_when=ALL_COMPLETED if broken else FIRST_COMPLETED)
+            if not broken and any(_broke(future) for future in finished):
+                broken = True
+                finished, _ = wait(in_flight)  # the pool fails the other runs in flight at once
             for future in finished:
                 spec = in_flight.pop(future)
-                if isinstance(future.exception(), BrokenProcessPool):
+                if _broke(future):
                     suspects.append(spec)
-                    broken = True
                 else:
                     yield spec, _outcome(future)
             if broken:
-                suspects.extend(in_flight.values())
                 not_started.extend(waiting)
                 return
     finally:
