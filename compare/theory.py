@@ -291,6 +291,9 @@ def relaxation_time(
 # --------------------------------------------------------------------------- exact solution
 
 
+_GAUSS_LEGENDRE_16 = np.polynomial.legendre.leggauss(16)
+
+
 def _h_of_cube_root(u: NDArray) -> NDArray:
     """H as a function of u = v^(1/3) > 1, written so that u -> 1 does not lose digits."""
     return (
@@ -359,7 +362,7 @@ def _cycle_duration_from_cube_roots(u_end: NDArray, u_start: float) -> NDArray:
         by_h = _h_of_cube_root(u_end) - _h_of_cube_root(np.asarray(u_start))
     # Short cycles: H differences cancel; a 16-point Gauss-Legendre rule on the smooth integrand
     # is exact to rounding when the interval is short compared with its distance to u = 1.
-    nodes, weights = np.polynomial.legendre.leggauss(16)
+    nodes, weights = _GAUSS_LEGENDRE_16
     half = 0.5 * (u_start - u_end)[..., None]
     u = 0.5 * (u_start + u_end)[..., None] + half * nodes
     by_quadrature = np.sum(weights * 3.0 * u / (u**3 - 1.0), axis=-1) * half[..., 0]
