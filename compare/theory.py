@@ -37,6 +37,7 @@ __all__ = [
     "capillary_number",
     "relative_velocity_approx",
     "relaxation_time",
+    "exact_time_unit",
     "h_function",
     "exact_initial_velocity",
     "exact_cycle_displacement",
@@ -285,6 +286,33 @@ def relaxation_time(
         * _positive("lb_size", lb_size)
         * _positive("effective_viscosity", effective_viscosity)
         / (_positive("surface_tension", surface_tension) * _positive("gap", gap))
+    )
+
+
+def exact_time_unit(
+    bubble_size: float,
+    lb_size: float,
+    effective_viscosity: float,
+    surface_tension: float,
+    gap: float,
+) -> float:
+    """Time unit of the exact solution, tau = (2/3) d D eta(v0) / (gamma h) [time].
+
+    The paper's appendix gives tau = D d Ca0^(2/3) / (h v0), i.e. d D eta(v0) / (gamma h) with
+    eta(v0) v0 = gamma Ca0^(2/3): without the 2/3, eq eq_mouv_adim_der would read
+    dv/dt = -(3/2)(v^(4/3) - v^(1/3)) and H would not solve it.
+
+    Parameters
+    ----------
+    bubble_size, lb_size : float
+        d and D [m].
+    effective_viscosity : float
+        eta(v0) at the imposed velocity [Pa s].
+    surface_tension, gap : float
+        gamma [N/m] and h [m].
+    """
+    return (2.0 / 3.0) * relaxation_time(
+        bubble_size, lb_size, effective_viscosity, surface_tension, gap
     )
 
 

@@ -61,6 +61,17 @@ def test_noise_free_fit_is_exact_and_residuals_vanish():
     assert result.to_dict()["law"] == "anal_approx"
 
 
+def test_relative_weights_give_errors_independent_of_the_sigma_scale():
+    rng = np.random.default_rng(9)
+    data, sigma = synthetic(theory.relative_velocity_approx, rng)
+    small = fitting.fit_velocity_law_approx(V0, data, sigma, SIZE_RATIO, absolute_sigma=False)
+    large = fitting.fit_velocity_law_approx(V0, data, 10 * sigma, SIZE_RATIO, absolute_sigma=False)
+    absolute = fitting.fit_velocity_law_approx(V0, data, sigma, SIZE_RATIO)
+    assert large.v_threshold_stderr == pytest.approx(small.v_threshold_stderr, rel=1e-6)
+    ratio = small.prefactor_stderr / absolute.prefactor_stderr
+    assert ratio == pytest.approx(math.sqrt(absolute.reduced_chi2), rel=1e-6)
+
+
 def test_fitting_approx_law_to_exact_data_leaves_a_shape_residual():
     """The two laws differ in shape (test_theory): fitting one to the other's exact values
     leaves residuals of a few percent of the mean, and a biased prefactor."""

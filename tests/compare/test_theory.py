@@ -89,6 +89,39 @@ def test_h_solution_matches_direct_integration_of_eq_mouv_adim(ratio, x):
     assert analytic[-1] == pytest.approx(float(theory.exact_cycle_end_velocity(x, ratio)), rel=1e-9)
 
 
+def test_dimensional_eq_mouv_cycle_gives_anal_exact():
+    """Integrate eq eq_mouv itself in SI units with eta(v) = eta1 (v/v1)^(-1/3), until the LB
+    displacement reaches D; D / t_max must equal v0 (D/d) relative_velocity_exact(v_th/v0).
+
+    This checks the whole reduction: the threshold eta(v_th) v_th = gamma h / (D - d), the time
+    unit (2/3) d D eta(v0)/(gamma h) and the corrected eq eq_mouv_adim.
+    """
+    gamma, h, d, big = 0.03, 2e-3, 1e-2, 3e-2
+    eta1, v1 = 0.05, 1e-2
+
+    def friction(v):  # eta(v) v [N/m]
+        return eta1 * v1 ** (1 / 3) * v ** (2 / 3)
+
+    v_th = (gamma * h / ((big - d) * eta1 * v1 ** (1 / 3))) ** 1.5
+    v0 = 2.5 * v_th
+    drive = friction(v0) * big**2 / d
+
+    def rate(_t, delta):  # d delta / dt = v - v0, v from eq eq_mouv
+        return [((drive - gamma * h * delta[0] / d) / (big * eta1 * v1 ** (1 / 3))) ** 1.5 - v0]
+
+    def reach_big(_t, delta):
+        return delta[0] - big
+
+    reach_big.terminal = True
+    guess = 1e4 * theory.exact_time_unit(d, big, friction(v0) / v0, gamma, h)
+    sol = solve_ivp(rate, (0, guess), [0.0], events=reach_big, rtol=1e-12, atol=1e-15)
+    t_max = sol.t_events[0][0]
+    expected = v0 * big / d * float(theory.relative_velocity_exact(v_th / v0, big / d))
+    assert big / t_max == pytest.approx(expected, rel=1e-7)
+    tau = theory.exact_time_unit(d, big, friction(v0) / v0, gamma, h)
+    assert t_max / tau == pytest.approx(float(theory.exact_cycle_duration(v_th / v0, 3.0)), 1e-7)
+
+
 def test_paper_printed_eq_mouv_adim_fails_at_t0_and_the_corrected_one_holds():
     ratio = 3.0
     v0 = theory.exact_initial_velocity(ratio)
