@@ -35,12 +35,23 @@ import numpy as np
 
 from .mesh import Mesh
 from .topology_kernels import (
+    T1_AREA,
+    T1_CROSSING,
+    T1_DONE,
+    T1_FILMS_NOT_DISTINCT,
+    T1_LOOP,
+    T1_NOT_DISTINCT,
+    T1_SAME_ENDS,
+    T1_SAME_SIDES,
+    T1_SIDES,
+    T1_ZERO_LENGTH,
     edge_lengths_kernel,
     face_walk_kernel,
     first_crossing_kernel,
     non_adjacent_kernel,
     segments_intersect,
     short_edges_kernel,
+    t1_kernel,
     wrapped_segments,
 )
 
@@ -55,6 +66,7 @@ __all__ = [
     "find_short_edges",
     "find_short_edges_reference",
     "non_adjacent",
+    "t1_reference",
     "wrap_vertex",
 ]
 
@@ -210,20 +222,22 @@ def _face_segments(mesh: Mesh, start: int, origin: np.ndarray) -> tuple[list, fl
             return segments, 0.5 * twice_area
 
 
-def _local_geometry_problem(mesh: Mesh, starts: list[tuple[int, np.ndarray]], moved: set) -> str:
-    """Why the four bubbles around a T1 are not a valid planar patch, or "".
+def _local_geometry_problem(
+    mesh: Mesh, starts: list[tuple[int, np.ndarray]], moved: tuple[int, ...]
+) -> tuple[int, int, int, float]:
+    """Whether the four bubbles around a performed T1 form a valid planar patch.
 
     Only the five moved films can create a crossing, and all five lie inside the union of the four
-    bubbles, whose outer boundary did not move: a moved film that met a film outside would first
-    cross that boundary. So testing the moved films against the four bubbles' films suffices.
+    bubbles, whose outer boundary did not move (no film of it touches u or w): a moved film that
+    met a film outside would first cross that boundary. So testing the moved films against the
+    four bubbles' films suffices. Returns (code, info_0, info_1, value) as :func:`t1_kernel`.
     """
     tolerance = 1e-9 * float(np.max(mesh.box))
     films: dict[int, tuple] = {}
     for start, origin in starts:
         segments, area = _face_segments(mesh, start, origin)
         if not area > 0.0:
-            face = int(mesh.half_edge_face[start])
-            return f"bubble {face} would get a non-positive area {area:.3e}"
+            return T1_AREA, int(mesh.half_edge_face[start]), 0, area
         for segment in segments:
             films.setdefault(int(segment[0]), segment)
     for e in moved:
@@ -238,17 +252,105 @@ def _local_geometry_problem(mesh: Mesh, starts: list[tuple[int, np.ndarray]], mo
             ):
                 continue  # films meeting at their common vertex
             if segments_intersect(a[0], a[1], b[0], b[1], c[0], c[1], d[0], d[1]):
-                return f"film {e} would cross film {other}"
-    return ""
+                return T1_CROSSING, e, other, 0.0
+    return T1_DONE, 0, 0, 0.0
 
 
-def apply_t1(mesh: Mesh, edge: int, new_length: float, *, wrap: bool = False) -> T1Record:
+def t1_reference(mesh: Mesh, edge: int, new_length: float) -> tuple:
+    """Plain-Python reference of :func:`vertex.topology_kernels.t1_kernel` (same outputs)."""
+    nxt, face = mesh.half_edge_next, mesh.half_edge_face
+    h, t = 2 * edge, 2 * edge + 1
+    u, w = (int(x) for x in mesh.edge_vertices[edge])
+    n, m = int(nxt[h]), int(nxt[t])
+    p, q = int(nxt[m ^ 1]) ^ 1, int(nxt[n ^ 1]) ^ 1
+    a, b, c, d = (int(face[x]) for x in (h, t, m ^ 1, n ^ 1))
+    bubbles = (a, b, c, d)
+    frame = mesh.edge_shift[edge].copy()  # image of w's frame seen from u's
+    vector = mesh.positions[w] + frame * mesh.box - mesh.positions[u]
+    length = float(np.hypot(vector[0], vector[1]))
+    if u == w:
+        return (T1_LOOP, *bubbles, u, 0, 0.0)
+    if a == b:
+        return (T1_SAME_SIDES, *bubbles, a, 0, 0.0)
+    if c == d:
+        return (T1_SAME_ENDS, *bubbles, c, 0, 0.0)
+    if len(set(bubbles)) < 4:
+        return (T1_NOT_DISTINCT, *bubbles, 0, 0, 0.0)
+    films = (edge, p >> 1, n >> 1, m >> 1, q >> 1)
+    if len(set(films)) < 5:
+        return (T1_FILMS_NOT_DISTINCT, *bubbles, 0, 0, 0.0)
+    for bubble, half_edge in ((a, h), (b, t)):
+        sides = _cycle_sides(mesh, half_edge)
+        if sides <= 3:
+            return (T1_SIDES, *bubbles, bubble, sides, 0.0)
+    if length == 0.0:
+        return (T1_ZERO_LENGTH, *bubbles, 0, 0, 0.0)
+
+    touched_edges = [n >> 1, m >> 1]
+    saved = (
+        mesh.positions[[u, w]].copy(),
+        mesh.edge_vertices[touched_edges].copy(),
+        mesh.edge_shift[touched_edges].copy(),
+        nxt[[p, q, m ^ 1, t, n ^ 1, h]].copy(),
+        face[[h, t]].copy(),
+        mesh.vertex_half_edges[[u, w]].copy(),
+    )
+    # The normal to the left of h points into a: u goes there, w to b's side.
+    normal = np.array([-vector[1], vector[0]]) / length
+    midpoint = mesh.positions[u] + 0.5 * vector
+    half = 0.5 * new_length
+    mesh.positions[u] = midpoint + half * normal
+    mesh.positions[w] = (midpoint - half * normal) - frame * mesh.box
+    _move_tail(mesh, n, u, frame)
+    _move_tail(mesh, m, w, -frame)
+    nxt[p], nxt[q] = n, m  # a and b lose the edge
+    nxt[m ^ 1], nxt[t] = t, p ^ 1  # c gains it as t (w -> u)
+    nxt[n ^ 1], nxt[h] = h, q ^ 1  # d gains it as h (u -> w)
+    face[h], face[t] = d, c
+    rows = mesh.vertex_half_edges
+    rows[u][rows[u] == m] = n
+    rows[w][rows[w] == n] = m
+
+    origin_u = mesh.positions[u].copy()
+    origin_w = mesh.positions[w] + frame * mesh.box
+    starts = [(n, origin_u), (m, origin_w), (p ^ 1, origin_u), (h, origin_u)]
+    code, info_0, info_1, value = _local_geometry_problem(mesh, starts, films)
+    if code != T1_DONE:
+        mesh.positions[[u, w]] = saved[0]
+        mesh.edge_vertices[touched_edges] = saved[1]
+        mesh.edge_shift[touched_edges] = saved[2]
+        nxt[[p, q, m ^ 1, t, n ^ 1, h]] = saved[3]
+        face[[h, t]] = saved[4]
+        mesh.vertex_half_edges[[u, w]] = saved[5]
+    return (code, *bubbles, info_0, info_1, value)
+
+
+def _t1_reason(code: int, edge: int, bubbles: tuple, info_0: int, info_1: int, value: float):
+    a, b, c, d = bubbles
+    reasons = {
+        T1_DONE: "",
+        T1_LOOP: f"edge {edge} is a loop at vertex {info_0}",
+        T1_SAME_SIDES: f"edge {edge} has bubble {a} on both sides (a == b)",
+        T1_SAME_ENDS: f"edge {edge} has bubble {c} at both ends (c == d)",
+        T1_NOT_DISTINCT: f"edge {edge}: the four bubbles are not distinct (a, b, c, d) = {bubbles}",
+        T1_FILMS_NOT_DISTINCT: f"edge {edge}: its four neighbouring films are not distinct",
+        T1_SIDES: f"bubble {info_0} has {info_1} sides and would be left with {info_1 - 1}",
+        T1_ZERO_LENGTH: f"edge {edge} has zero length: no direction to turn",
+        T1_AREA: f"bubble {info_0} would get a non-positive area {value:.3e}",
+        T1_CROSSING: f"film {info_0} would cross film {info_1}",
+    }
+    return reasons[code]
+
+
+def apply_t1(
+    mesh: Mesh, edge: int, new_length: float, *, wrap: bool = False, reference: bool = False
+) -> T1Record:
     """Perform the paper's T1 on ``edge`` in place, or refuse it and leave the mesh unchanged.
 
     The edge is turned by 90 degrees about its midpoint and given length ``new_length``; see the
     module docstring for which films move to which end. Deterministic. Image offsets of the
     moved films are updated so every film keeps its geometric meaning; ``half_edge_face``,
-    ``half_edge_next`` and ``vertex_half_edges`` are updated.
+    ``half_edge_next`` and ``vertex_half_edges`` are updated (the other arrays are untouched).
 
     Refused (``refused=True`` with a reason, never silently) when: the edge is a loop; two of the
     bubbles a, b, c, d are the same bubble (a == b or c == d happens in boxes one or two bubbles
@@ -267,94 +369,42 @@ def apply_t1(mesh: Mesh, edge: int, new_length: float, *, wrap: bool = False) ->
     wrap : bool
         Wrap the two moved vertices back into the box (their films' offsets are updated). Off by
         default, so vertex positions stay continuous in time for anyone unwrapping trajectories.
+    reference : bool
+        Use the plain-Python reference :func:`t1_reference` instead of the numba kernel.
 
     Returns
     -------
     T1Record
     """
+    if isinstance(edge, bool) or not isinstance(edge, int | np.integer):
+        raise ValueError(f"edge = {edge!r}: an edge id must be an integer")
     if not 0 <= int(edge) < mesh.n_edges:
         raise ValueError(f"edge = {edge!r}: edge ids must lie in [0, {mesh.n_edges})")
     new_length = float(new_length)
     if not np.isfinite(new_length) or new_length <= 0.0:
         raise ValueError(f"new_length = {new_length!r}: the new edge length must be finite and > 0")
     edge = int(edge)
-    nxt, face = mesh.half_edge_next, mesh.half_edge_face
-    h, t = 2 * edge, 2 * edge + 1
-    u, w = (int(x) for x in mesh.edge_vertices[edge])
-    n, m = int(nxt[h]), int(nxt[t])
-    p, q = int(nxt[m ^ 1]) ^ 1, int(nxt[n ^ 1]) ^ 1
-    a, b, c, d = (int(face[x]) for x in (h, t, m ^ 1, n ^ 1))
-    record = T1Record(edge, a, b, c, d, refused=True, reason="")
-
-    frame = mesh.edge_shift[edge].copy()  # image of w's frame seen from u's
-    vector = mesh.positions[w] + frame * mesh.box - mesh.positions[u]
-    length = float(np.hypot(vector[0], vector[1]))
-    bubbles = {"a": a, "b": b, "c": c, "d": d}
-    if u == w:
-        record.reason = f"edge {edge} is a loop at vertex {u}"
-    elif a == b:
-        record.reason = f"edge {edge} has bubble {a} on both sides (a == b)"
-    elif c == d:
-        record.reason = f"edge {edge} has bubble {c} at both ends (c == d)"
-    elif len(set(bubbles.values())) < 4:
-        record.reason = f"edge {edge}: the four bubbles are not distinct {bubbles}"
-    elif len({edge, p >> 1, n >> 1, m >> 1, q >> 1}) < 5:
-        record.reason = f"edge {edge}: its four neighbouring films are not distinct"
-    elif min(_cycle_sides(mesh, h), _cycle_sides(mesh, t)) <= 3:
-        small = a if _cycle_sides(mesh, h) <= 3 else b
-        sides = _cycle_sides(mesh, h if small == a else t)
-        record.reason = f"bubble {small} has {sides} sides and would be left with {sides - 1}"
-    elif length == 0.0:
-        record.reason = f"edge {edge} has zero length: no direction to turn"
-    if record.reason:
-        return record
-
-    touched_edges = [n >> 1, m >> 1]
-    saved = (
-        mesh.positions[[u, w]].copy(),
-        mesh.edge_vertices[touched_edges].copy(),
-        mesh.edge_shift[touched_edges].copy(),
-        nxt[[p, q, m ^ 1, t, n ^ 1, h]].copy(),
-        face[[h, t]].copy(),
-        mesh.vertex_half_edges[[u, w]].copy(),
-    )
-
-    # The normal to the left of h points into a: u goes there, w to b's side.
-    normal = np.array([-vector[1], vector[0]]) / length
-    midpoint = mesh.positions[u] + 0.5 * vector
-    mesh.positions[u] = midpoint + 0.5 * new_length * normal
-    mesh.positions[w] = midpoint - 0.5 * new_length * normal - frame * mesh.box
-    _move_tail(mesh, n, u, frame)
-    _move_tail(mesh, m, w, -frame)
-    nxt[p], nxt[q] = n, m  # a and b lose the edge
-    nxt[m ^ 1], nxt[t] = t, p ^ 1  # c gains it as t (w -> u)
-    nxt[n ^ 1], nxt[h] = h, q ^ 1  # d gains it as h (u -> w)
-    face[h], face[t] = d, c
-    rows = mesh.vertex_half_edges
-    rows[u][rows[u] == m] = n
-    rows[w][rows[w] == n] = m
-
-    origin_u = mesh.positions[u].copy()
-    origin_w = mesh.positions[w] + frame * mesh.box
-    problem = _local_geometry_problem(
-        mesh,
-        [(n, origin_u), (m, origin_w), (p ^ 1, origin_u), (h, origin_u)],
-        {edge, p >> 1, n >> 1, m >> 1, q >> 1},
-    )
-    if problem:
-        mesh.positions[[u, w]] = saved[0]
-        mesh.edge_vertices[touched_edges] = saved[1]
-        mesh.edge_shift[touched_edges] = saved[2]
-        nxt[[p, q, m ^ 1, t, n ^ 1, h]] = saved[3]
-        face[[h, t]] = saved[4]
-        mesh.vertex_half_edges[[u, w]] = saved[5]
-        record.reason = problem
-        return record
-    if wrap:
-        wrap_vertex(mesh, u)
-        wrap_vertex(mesh, w)
-    record.refused = False
-    return record
+    if reference:
+        outcome = t1_reference(mesh, edge, new_length)
+    else:
+        outcome = t1_kernel(
+            mesh.positions,
+            mesh.edge_vertices,
+            mesh.edge_shift,
+            mesh.half_edge_next,
+            mesh.half_edge_face,
+            mesh.vertex_half_edges,
+            mesh.box,
+            edge,
+            new_length,
+        )
+    code, a, b, c, d, info_0, info_1, value = outcome
+    bubbles = (int(a), int(b), int(c), int(d))
+    reason = _t1_reason(int(code), edge, bubbles, int(info_0), int(info_1), float(value))
+    if code == T1_DONE and wrap:
+        for vertex in mesh.edge_vertices[edge]:
+            wrap_vertex(mesh, int(vertex))
+    return T1Record(edge, *bubbles, refused=code != T1_DONE, reason=reason)
 
 
 def wrap_vertex(mesh: Mesh, vertex: int) -> None:

@@ -304,3 +304,243 @@ def first_crossing_kernel(positions, edge_vertices, edge_shift, box):
                 if hit:
                     return min(i, j), max(i, j)
     return -1, -1
+
+
+# T1 outcome codes shared by :func:`t1_kernel` and the reference in :mod:`vertex.topology`.
+T1_DONE = 0
+T1_LOOP = 1
+T1_SAME_SIDES = 2
+T1_SAME_ENDS = 3
+T1_NOT_DISTINCT = 4
+T1_FILMS_NOT_DISTINCT = 5
+T1_SIDES = 6
+T1_ZERO_LENGTH = 7
+T1_AREA = 8
+T1_CROSSING = 9
+
+
+@njit(cache=True)
+def _cycle_sides(half_edge_next, h):
+    sides = 1
+    k = half_edge_next[h]
+    while k != h:
+        sides += 1
+        k = half_edge_next[k]
+    return sides
+
+
+@njit(cache=True)
+def t1_kernel(
+    positions,
+    edge_vertices,
+    edge_shift,
+    half_edge_next,
+    half_edge_face,
+    vertex_half_edges,
+    box,
+    edge,
+    new_length,
+):
+    """The T1 of :func:`vertex.topology.apply_t1` in place, or a refusal leaving arrays unchanged.
+
+    Returns (code, a, b, c, d, info_0, info_1, value): a ``T1_*`` code, the four bubbles, and the
+    code's details (loop vertex; bubble and side count; bubble and its area [length^2]; the two
+    films that would meet).
+    """
+    nxt = half_edge_next
+    face = half_edge_face
+    h = 2 * edge
+    t = h + 1
+    u = edge_vertices[edge, 0]
+    w = edge_vertices[edge, 1]
+    n = nxt[h]
+    m = nxt[t]
+    p = nxt[m ^ 1] ^ 1
+    q = nxt[n ^ 1] ^ 1
+    a = face[h]
+    b = face[t]
+    c = face[m ^ 1]
+    d = face[n ^ 1]
+    fx = edge_shift[edge, 0]
+    fy = edge_shift[edge, 1]
+    vx = positions[w, 0] + fx * box[0] - positions[u, 0]
+    vy = positions[w, 1] + fy * box[1] - positions[u, 1]
+    length = np.hypot(vx, vy)
+    if u == w:
+        return T1_LOOP, a, b, c, d, u, 0, 0.0
+    if a == b:
+        return T1_SAME_SIDES, a, b, c, d, a, 0, 0.0
+    if c == d:
+        return T1_SAME_ENDS, a, b, c, d, c, 0, 0.0
+    if a == c or a == d or b == c or b == d:
+        return T1_NOT_DISTINCT, a, b, c, d, 0, 0, 0.0
+    films = np.array([edge, p >> 1, n >> 1, m >> 1, q >> 1])
+    for i in range(5):
+        for j in range(i + 1, 5):
+            if films[i] == films[j]:
+                return T1_FILMS_NOT_DISTINCT, a, b, c, d, 0, 0, 0.0
+    sides_a = _cycle_sides(nxt, h)
+    sides_b = _cycle_sides(nxt, t)
+    if sides_a <= 3:
+        return T1_SIDES, a, b, c, d, a, sides_a, 0.0
+    if sides_b <= 3:
+        return T1_SIDES, a, b, c, d, b, sides_b, 0.0
+    if length == 0.0:
+        return T1_ZERO_LENGTH, a, b, c, d, 0, 0, 0.0
+
+    saved_positions = positions[np.array([u, w])].copy()
+    touched = np.array([n >> 1, m >> 1])
+    saved_vertices = edge_vertices[touched].copy()
+    saved_shift = edge_shift[touched].copy()
+    links = np.array([p, q, m ^ 1, t, n ^ 1, h])
+    saved_next = nxt[links].copy()
+    saved_rows = vertex_half_edges[np.array([u, w])].copy()
+
+    # Same operation order as the reference, so both give the same floats.
+    nx_ = -vy / length
+    ny_ = vx / length
+    mx = positions[u, 0] + 0.5 * vx
+    my = positions[u, 1] + 0.5 * vy
+    half = 0.5 * new_length
+    positions[u, 0] = mx + half * nx_
+    positions[u, 1] = my + half * ny_
+    positions[w, 0] = (mx - half * nx_) - fx * box[0]
+    positions[w, 1] = (my - half * ny_) - fy * box[1]
+    sign_n = 1 - 2 * (n & 1)
+    sign_m = 1 - 2 * (m & 1)
+    edge_vertices[n >> 1, n & 1] = u
+    edge_shift[n >> 1, 0] += fx * sign_n
+    edge_shift[n >> 1, 1] += fy * sign_n
+    edge_vertices[m >> 1, m & 1] = w
+    edge_shift[m >> 1, 0] -= fx * sign_m
+    edge_shift[m >> 1, 1] -= fy * sign_m
+    nxt[p] = n
+    nxt[q] = m
+    nxt[m ^ 1] = t
+    nxt[t] = p ^ 1
+    nxt[n ^ 1] = h
+    nxt[h] = q ^ 1
+    face[h] = d
+    face[t] = c
+    for k in range(3):
+        if vertex_half_edges[u, k] == m:
+            vertex_half_edges[u, k] = n
+        if vertex_half_edges[w, k] == n:
+            vertex_half_edges[w, k] = m
+
+    code, info_0, info_1, value = _t1_patch_problem(
+        positions,
+        edge_vertices,
+        edge_shift,
+        nxt,
+        face,
+        box,
+        films,
+        np.array([n, m, p ^ 1, h]),
+        u,
+        w,
+        fx,
+        fy,
+    )
+    if code != T1_DONE:
+        positions[u] = saved_positions[0]
+        positions[w] = saved_positions[1]
+        edge_vertices[touched] = saved_vertices
+        edge_shift[touched] = saved_shift
+        nxt[links] = saved_next
+        face[h] = a
+        face[t] = b
+        vertex_half_edges[u] = saved_rows[0]
+        vertex_half_edges[w] = saved_rows[1]
+    return code, a, b, c, d, info_0, info_1, value
+
+
+@njit(cache=True)
+def _t1_patch_problem(
+    positions, edge_vertices, edge_shift, nxt, face, box, films, starts, u, w, fx, fy
+):
+    """Check the four bubbles around a performed T1 (see ``_local_geometry_problem`` in
+    :mod:`vertex.topology` for why that suffices). Returns (code, info_0, info_1, value)."""
+    total = 0
+    for s in range(4):
+        total += _cycle_sides(nxt, starts[s])
+    seg_edge = np.empty(total, dtype=np.int64)
+    seg_ends = np.empty((total, 2), dtype=np.int64)
+    seg_points = np.empty((total, 4))
+    seen = np.zeros(total, dtype=np.bool_)  # first occurrence of each film
+    row = 0
+    for s in range(4):
+        start = starts[s]
+        if s == 1:  # b's walk starts at w, seen in u's frame
+            ox = positions[w, 0] + fx * box[0]
+            oy = positions[w, 1] + fy * box[1]
+        else:
+            ox = positions[u, 0]
+            oy = positions[u, 1]
+        px = ox
+        py = oy
+        twice_area = 0.0
+        k = start
+        while True:
+            e = k >> 1
+            tail = edge_vertices[e, k & 1]
+            head = edge_vertices[e, 1 - (k & 1)]
+            sign = 1 - 2 * (k & 1)
+            hx = ((positions[head, 0] + sign * edge_shift[e, 0] * box[0]) - positions[tail, 0]) + px
+            hy = ((positions[head, 1] + sign * edge_shift[e, 1] * box[1]) - positions[tail, 1]) + py
+            seg_edge[row] = e
+            seg_ends[row, 0] = tail
+            seg_ends[row, 1] = head
+            seg_points[row, 0] = px
+            seg_points[row, 1] = py
+            seg_points[row, 2] = hx
+            seg_points[row, 3] = hy
+            first = True
+            for r in range(row):
+                if seg_edge[r] == e:
+                    first = False
+                    break
+            seen[row] = first
+            row += 1
+            twice_area += (px - ox) * (hy - oy) - (hx - ox) * (py - oy)
+            px = hx
+            py = hy
+            k = nxt[k]
+            if k == start:
+                break
+        area = 0.5 * twice_area
+        if not area > 0.0:
+            return T1_AREA, face[start], 0, area
+    tolerance = 1e-9 * max(box[0], box[1])
+    for f in range(5):
+        mine = -1
+        for r in range(total):
+            if seen[r] and seg_edge[r] == films[f]:
+                mine = r
+                break
+        for r in range(total):
+            if not seen[r] or seg_edge[r] == films[f]:
+                continue
+            shared = False
+            for x in range(2):
+                for y in range(2):
+                    if (
+                        seg_ends[mine, x] == seg_ends[r, y]
+                        and abs(seg_points[mine, 2 * x] - seg_points[r, 2 * y]) < tolerance
+                        and abs(seg_points[mine, 2 * x + 1] - seg_points[r, 2 * y + 1]) < tolerance
+                    ):
+                        shared = True
+            if shared:
+                continue
+            if segments_intersect(
+                seg_points[mine, 0],
+                seg_points[mine, 1],
+                seg_points[mine, 2],
+                seg_points[mine, 3],
+                seg_points[r, 0],
+                seg_points[r, 1],
+                seg_points[r, 2],
+                seg_points[r, 3],
+            ):
+                return T1_CROSSING, films[f], seg_edge[r], 0.0
+    return T1_DONE, 0, 0, 0.0

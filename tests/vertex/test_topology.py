@@ -23,7 +23,7 @@ from vertex.topology import (
     non_adjacent,
     wrap_vertex,
 )
-from vertex.topology_kernels import face_walk_kernel, first_crossing_kernel
+from vertex.topology_kernels import T1_DONE, face_walk_kernel, first_crossing_kernel
 
 # Edge of the regular hexagon of unit area, sqrt(2 / (3 sqrt 3)) (physics notes, section 4).
 HEX_EDGE = np.sqrt(2.0 / (3.0 * np.sqrt(3.0)))
@@ -445,7 +445,7 @@ def test_any_sequence_of_t1s_keeps_a_valid_network(shrink_first, monkeypatch):
     Refusals must happen and be reported: for 3-sided bubbles (T1s make 3-4-sided bubbles
     common), and, without shrinking, for T1s on long films whose new patch would not be planar.
     Those geometric refusals are not over-cautious: forcing each of them with the local guard
-    disabled yields a network the global checker rejects.
+    disabled (in the plain-Python reference T1) yields a network the global checker rejects.
     """
     mesh = honeycomb(12, 8, jitter=0.15, seed=3)
     counts, geometric = random_t1_sequence(
@@ -465,11 +465,34 @@ def test_any_sequence_of_t1s_keeps_a_valid_network(shrink_first, monkeypatch):
     assert abs(final_areas.sum() - mesh.box.prod()) < 1e-12 * mesh.box.prod()
     assert find_crossings_reference(mesh) == set()
 
-    monkeypatch.setattr("vertex.topology._local_geometry_problem", lambda *args: "")
+    monkeypatch.setattr(
+        "vertex.topology._local_geometry_problem", lambda *args: (T1_DONE, 0, 0, 0.0)
+    )
     for snapshot, edge in geometric:
-        assert not apply_t1(snapshot, edge, 0.075).refused
+        assert not apply_t1(snapshot, edge, 0.075, reference=True).refused
         with pytest.raises(ValueError, match="cross|non-positive area"):
             check_topology(snapshot)
+
+
+@pytest.mark.parametrize("shrink_first", [True, False])
+def test_t1_kernel_equals_reference(shrink_first):
+    """The numba T1 and the plain-Python reference give the same records and the same arrays,
+    bit for bit, along 300 random attempts (performed, refused for sides and for geometry)."""
+    fast = honeycomb(12, 8, jitter=0.15, seed=11)
+    slow = fast.copy()
+    rng = np.random.default_rng(99)
+    outcomes = set()
+    for _ in range(300):
+        edge = int(rng.integers(fast.n_edges))
+        if shrink_first and np.hypot(*edge_vector(fast, edge)) > 0.05:
+            shrink(fast, edge, 0.025)
+            shrink(slow, edge, 0.025)
+        record = apply_t1(fast, edge, 0.075)
+        assert apply_t1(slow, edge, 0.075, reference=True) == record
+        outcomes.add(record.reason.split(" ")[-1] if record.refused else "done")
+        for name, array in mesh_arrays(slow).items():
+            np.testing.assert_array_equal(getattr(fast, name), array, err_msg=name)
+    assert {"done", "2"} <= outcomes  # performed, and refused for a 3-sided bubble
 
 
 # --------------------------------------------------------------------------- the checker
