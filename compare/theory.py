@@ -145,8 +145,10 @@ def bubble_sizes(small_area: float, lb_area: float) -> BubbleSizes:
     listed by :func:`bubble_size_readings`, those that round to 3 are this one (2.71), LB radius
     over sqrt(A) (2.52) and LB radius over the isotropic friction length (2.99); the first is the
     only one that keeps D a diameter. The reading does not change fitted exponents of v_th
-    against D/d (d is fixed in a size scan), only prefactors: a prefactor fitted with D/d = 2.71
-    equals the paper's convention (D/d = 3) times 3/2.71 = 1.107.
+    against D/d (d is fixed in a size scan), only prefactors: a prefactor of eq anal_approx
+    fitted with D/d = 2.71 equals the paper's convention (D/d = 3) times 3/2.71 = 1.107, so the
+    paper's 0.2 reads 0.22 here. eq anal_exact also depends on D/d through v(0) = (D/d)^(3/2),
+    so its shape, not only its prefactor, follows the reading.
 
     Parameters
     ----------
