@@ -61,13 +61,13 @@ class RunEvidence:
     details: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary (NaN becomes None)."""
+        """JSON-ready flat dictionary (NaN becomes None; the fields win over ``details`` keys)."""
         return {
+            **{str(key): _json_value(value) for key, value in self.details.items()},
             "v0": float(self.v0),
             "migrating": bool(self.migrating),
             "lb_relative_velocity": _json_float(self.lb_relative_velocity),
             "stderr": _json_float(self.stderr),
-            **{key: _json_value(value) for key, value in self.details.items()},
         }
 
 
