@@ -15,9 +15,11 @@ __all__ = ["WindowStats", "measure_window", "MIGRATION_DISPLACEMENT", "MIGRATION
 
 # A run migrates when, inside the measurement window, the LB gains at least this many small-bubble
 # sizes on the foam AND takes part in at least MIGRATION_T1S T1s. Plug flow also shows an elastic
-# lag of the LB (the paper's delta, up to ~0.5 bubble size in the prototype of physics-notes), so
-# the displacement alone over a short window is not enough; recurring LB T1s are the paper's mark.
-MIGRATION_DISPLACEMENT = 1.0
+# lead of the LB (the paper's delta, up to ~0.5 bubble size in the prototype of physics-notes);
+# it saturates during the transient, so inside the window a plug-flow LB gains almost nothing and
+# has no T1. Recurring LB T1s are the paper's mark of migration; the displacement guards against
+# a T1 that merely settles the LB's shape.
+MIGRATION_DISPLACEMENT = 0.5
 MIGRATION_T1S = 2
 N_BLOCKS = 8
 

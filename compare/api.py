@@ -23,7 +23,7 @@ from .analysis import measure_window
 from .result import ModelRun
 from .scene import Scene, SceneError, load_scene
 
-__all__ = ["run", "RunResult", "MODELS"]
+__all__ = ["run", "RunResult", "MODELS", "bubble_size", "model_time_scene"]
 
 MODELS = ("vertex", "potts")
 Progress = Callable[[float, float], None]
@@ -74,6 +74,33 @@ def _adapter(model: str) -> Callable[..., ModelRun]:
     raise SceneError(f"--model {model!r} is not allowed: expected one of {', '.join(MODELS)}")
 
 
+def bubble_size(scene: Scene, model: str) -> float:
+    """Small-bubble size sqrt(A) in the model's length unit (m for vertex, pixels for Potts)."""
+    if model == "vertex":
+        return float(scene["foam.bubble_area"]) ** 0.5
+    return float(scene["potts.pixels_per_bubble"]) ** 0.5
+
+
+def model_time_scene(scene: Scene, model: str) -> tuple[Scene, float]:
+    """The scene with ``run.duration`` and ``run.transient`` in the model's own time unit.
+
+    Returns the scene an adapter reads and the model time of one ``run.duration_unit``.
+    With ``flow_length`` that time is sqrt(A) / v0 in the model's units, so one scene gives both
+    models runs over the same distance travelled by the flow.
+    """
+    if scene["run.duration_unit"] == "model_time":
+        return scene, 1.0
+    per_unit = bubble_size(scene, model) / scene["effects.flow.velocity"]
+    converted = scene.with_overrides(
+        [
+            f"run.duration={scene['run.duration'] * per_unit!r}",
+            f"run.transient={scene['run.transient'] * per_unit!r}",
+            "run.duration_unit='model_time'",
+        ]
+    )
+    return converted, per_unit
+
+
 def run(
     scene: Scene | str,
     model: str,
@@ -106,10 +133,11 @@ def run(
         scene = scene.with_overrides(overrides)
     start = time.perf_counter()
     network = build_foam(scene)
-    model_run = adapter(scene, network, progress=progress)
+    timed, time_per_unit = model_time_scene(scene, model)
+    model_run = adapter(timed, network, progress=progress)
     wall = time.perf_counter() - start
     has_flow = scene.has("effects.flow")
-    stats = measure_window(model_run, scene["run.transient"])
+    stats = measure_window(model_run, timed["run.transient"])
     events = model_run.t1_events
     summary: dict[str, Any] = {
         "model": model,
@@ -135,6 +163,9 @@ def run(
         "steps": int(model_run.steps),
         "wall_seconds": wall,
         "notes": list(model_run.notes),
+        "model_duration": timed["run.duration"],
+        "model_transient": timed["run.transient"],
+        "model_time_per_duration_unit": time_per_unit,
     }
     summary.update(model_run.summary_extra)
     summary["scene"] = scene.to_dict()

@@ -73,8 +73,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, _overrides(args))
     name = Path(args.scene).stem
     out = args.out or Path("results") / f"{name}-{args.model}"
+    total = api.model_time_scene(scene, args.model)[0]["run.duration"]
     with atomic_directory(out, force=args.force) as work:
-        update, close = _progress_bar(scene["run.duration"], args.quiet, f"{args.model} {name}")
+        update, close = _progress_bar(total, args.quiet, f"{args.model} {name}")
         try:
             result = api.run(scene, args.model, progress=update)
         finally:

@@ -208,6 +208,13 @@ def _cross_check(scene: Scene) -> None:
             f"run.transient = {scene['run.transient']!r} is not allowed: "
             f"must be < run.duration = {scene['run.duration']!r}"
         )
+    if scene["run.duration_unit"] == "flow_length" and (
+        not scene.has("effects.flow") or scene["effects.flow.velocity"] <= 0
+    ):
+        raise SceneError(
+            "run.duration_unit = 'flow_length' is not allowed without a flow: it needs "
+            "effects.flow.velocity > 0 (use 'model_time')"
+        )
     if scene.has("large_bubble"):
         ratio = scene["large_bubble.area_ratio"]
         limit = nx * ny / 2

@@ -100,10 +100,17 @@ T1 = {
 
 RUN = {
     "duration": Key(
-        "float", 1.0, low=0.0, low_open=True, units="s (vertex), MCS (potts)", doc="flow time"
+        "float", 1.0, low=0.0, low_open=True, units="run.duration_unit", doc="length of the run"
     ),
     "transient": Key(
-        "float", 0.2, low=0.0, units="s (vertex), MCS (potts)", doc="excluded from the averages"
+        "float", 0.2, low=0.0, units="run.duration_unit", doc="excluded from the averages"
+    ),
+    "duration_unit": Key(
+        "str",
+        "model_time",
+        choices=("model_time", "flow_length"),
+        doc="model_time: s (vertex) or MCS (potts); flow_length: the time the flow takes to "
+        "travel one small-bubble size sqrt(A), the same for both models",
     ),
     "samples": Key("int", 400, low=10, high=1_000_000, doc="trajectory rows over the run"),
     "relax": Key("bool", True, doc="relax to equilibrium before the flow starts"),

@@ -40,7 +40,9 @@ def test_override_changes_one_key_and_the_content_hash():
 
 
 def test_absent_effect_is_absent_and_off_removes_one():
-    scene = load_scene("quick", ["effects.t1=off", "effects.flow=off"])
+    scene = load_scene(
+        "quick", ["effects.t1=off", "effects.flow=off", "run.duration_unit='model_time'"]
+    )
     assert not scene.has("effects.t1") and not scene.has("effects.flow")
     assert scene.has("effects.tension")
     # Setting a key of an absent effect switches it on with defaults for the rest.
@@ -95,3 +97,22 @@ def test_resolve_fills_every_model_knob_explicitly():
     assert scene["potts.neighbour_order"] == 4
     assert not scene.has("effects.flow")
     assert not scene.has("large_bubble")
+
+
+def test_flow_length_durations_need_a_flow():
+    with pytest.raises(SceneError, match=r"run\.duration_unit"):
+        load_scene("quick", ["effects.flow=off"])
+
+
+def test_flow_length_converts_to_each_models_own_time():
+    from compare.api import model_time_scene
+
+    scene = load_scene("quick")
+    vertex, per_vertex = model_time_scene(scene, "vertex")
+    potts, per_potts = model_time_scene(scene, "potts")
+    # One flow length is the time the flow takes to cross one small-bubble size sqrt(A).
+    v0 = scene["effects.flow.velocity"]
+    assert per_vertex == pytest.approx(scene["foam.bubble_area"] ** 0.5 / v0, rel=1e-12)
+    assert per_potts == pytest.approx(scene["potts.pixels_per_bubble"] ** 0.5 / v0, rel=1e-12)
+    assert vertex["run.duration"] == pytest.approx(scene["run.duration"] * per_vertex, rel=1e-12)
+    assert potts["run.transient"] == pytest.approx(scene["run.transient"] * per_potts, rel=1e-12)
