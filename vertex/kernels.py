@@ -245,7 +245,11 @@ def _power_friction(
             mobility[i] = 0.0
             continue
         length = _friction_length(fx, fy, norm, edge_vectors, vertex_half_edges, i, min_length)
-        speed = (norm / (coefficient * length)) ** inverse_exponent
+        ratio = norm / (coefficient * length)
+        if abs(inverse_exponent - 1.5) < 1e-12:  # the paper: r sqrt(r) is cheaper than pow
+            speed = ratio * np.sqrt(ratio)
+        else:
+            speed = ratio**inverse_exponent
         velocity[i, 0] = speed * fx / norm
         velocity[i, 1] = speed * fy / norm
         mobility[i] = inverse_exponent * speed / norm
