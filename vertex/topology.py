@@ -25,6 +25,15 @@ Area bookkeeping: the T1 moves ``u`` and ``w`` by O(epsilon) but swings their lo
 areas change at FIRST order, ``|dA| ~ l (sqrt(3) epsilon / 2 + epsilon') / 2`` on a regular
 honeycomb of edge ``l`` (a, b lose it, c, d gain it; see the tests), not O(epsilon^2); the gas
 pressure restores them afterwards. The total area is conserved exactly.
+
+Planarity guard: after rewiring, :func:`apply_t1` checks the four bubbles' films against the five
+films it moved (enough to catch every crossing it could create, see ``_local_geometry_problem``)
+and undoes the T1 if any meet or if a bubble's area is not positive. In a relaxed foam with a film
+shorter than epsilon this never triggers; T1s forced on long films of an unrelaxed foam can.
+
+The T1 runs as a numba kernel (:func:`vertex.topology_kernels.t1_kernel`, ~10 us);
+:func:`t1_reference` is the same algorithm in plain Python, and a test checks they agree bit for
+bit.
 """
 
 from __future__ import annotations
@@ -81,9 +90,8 @@ def edge_lengths(mesh: Mesh) -> np.ndarray:
 
 def edge_lengths_reference(mesh: Mesh) -> np.ndarray:
     """Plain-NumPy reference of :func:`edge_lengths`, shape (E,) [length]."""
-    vec = (mesh.positions[mesh.edge_vertices[:, 1]] + mesh.edge_shift * mesh.box) - mesh.positions[
-        mesh.edge_vertices[:, 0]
-    ]
+    tail, head = mesh.edge_vertices[:, 0], mesh.edge_vertices[:, 1]
+    vec = (mesh.positions[head] + mesh.edge_shift * mesh.box) - mesh.positions[tail]
     return np.sqrt(vec[:, 0] * vec[:, 0] + vec[:, 1] * vec[:, 1])
 
 

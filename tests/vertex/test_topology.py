@@ -211,9 +211,10 @@ def test_non_adjacent_edges_share_no_vertex_and_no_film(seed):
     # A subsequence of the candidates (shortest first), and greedy-maximal: every dropped edge
     # touches or is joined to a kept one.
     np.testing.assert_array_equal(kept, candidates[np.isin(candidates, kept)])
-    near = set(ends.reshape(-1).tolist())
+    kept_ends = set(ends.reshape(-1).tolist())
+    near = set(kept_ends)
     for x, y in mesh.edge_vertices.tolist():
-        if x in set(ends.reshape(-1).tolist()) or y in set(ends.reshape(-1).tolist()):
+        if x in kept_ends or y in kept_ends:
             near.update((x, y))
     for e in np.setdiff1d(candidates, kept):
         assert set(mesh.edge_vertices[e].tolist()) & near
@@ -224,7 +225,8 @@ def test_non_adjacent_edges_share_no_vertex_and_no_film(seed):
 
 
 @pytest.mark.parametrize("kind", ["angle 30", "angle 90", "angle 150", "periodic"])
-def test_single_t1_on_the_honeycomb(kind):
+@pytest.mark.parametrize(("epsilon", "new_length"), [(0.05, 0.075), (0.02, 0.03)])
+def test_single_t1_on_the_honeycomb(kind, epsilon, new_length):
     """The paper's T1 on a film shrunk to epsilon, turned perpendicular with length epsilon'.
 
     The area change is FIRST order in epsilon: u and w move by O(epsilon) but they swing their
@@ -233,9 +235,9 @@ def test_single_t1_on_the_honeycomb(kind):
     dA = l (sqrt(3) epsilon / 2 + epsilon') / 2 = 0.0367 for epsilon = 0.05, epsilon' = 0.075
     (two quadrilaterals (x_p, u_old, midpoint, u_new) of area l (sqrt(3) epsilon / 2 +
     epsilon') / 4). The brief expected O(epsilon^2); that is not what the paper's construction
-    gives, and the gas pressure has to restore these 3.7 % area jumps after each T1.
+    gives, and the gas pressure has to restore these 3.7 % area jumps after each T1. Running
+    it at epsilon = 0.02 too shows the change scales linearly (0.0147).
     """
-    epsilon, new_length = 0.05, 0.075
     mesh = honeycomb(8, 6)
     edge = honeycomb_edges_by_kind(mesh)[kind]
     shrink(mesh, edge, epsilon)
@@ -533,13 +535,17 @@ def test_binned_crossing_search_equals_brute_force(jitter):
         assert pair in crossings
 
 
-def test_check_topology_detects_a_crossing():
+@pytest.mark.parametrize("kind", ["angle 90", "periodic"])
+def test_check_topology_detects_a_crossing(kind):
+    """Push a vertex 1.5 films along one of its films (one crossing the periodic boundary in the
+    second case): it ends beyond its neighbour and its films cross others."""
     mesh = honeycomb(8, 6)
-    tail, head = mesh.edge_vertices[10]
-    # Push a vertex 1.5 films along one of its films: it ends beyond its neighbour.
-    mesh.positions[tail] += 1.5 * edge_vector(mesh, 10)
-    with pytest.raises(ValueError, match="cross|non-positive area"):
+    edge = honeycomb_edges_by_kind(mesh)[kind]
+    mesh.positions[mesh.edge_vertices[edge, 0]] += 1.5 * edge_vector(mesh, edge)
+    with pytest.raises(ValueError, match=r"films \d+ and \d+ cross"):
         check_topology(mesh)
+    pair = first_crossing_kernel(mesh.positions, mesh.edge_vertices, mesh.edge_shift, mesh.box)
+    assert pair in find_crossings_reference(mesh)
 
 
 def test_check_topology_detects_a_broken_next_pointer():
