@@ -77,8 +77,11 @@ def test_fitting_approx_law_to_exact_data_leaves_a_shape_residual():
     leaves residuals of a few percent of the mean, and a biased prefactor."""
     clean = 0.25 * V0 * SIZE_RATIO * theory.relative_velocity_exact(TRUE_THRESHOLD / V0, SIZE_RATIO)
     result = fitting.fit_velocity_law_approx(V0, clean, 0.03 * clean, SIZE_RATIO)
-    assert 0.005 < result.max_residual_fraction < 0.2
-    assert result.prefactor > 0.25  # the exact law lies above anal_approx at equal v_th
+    # Measured: max residual 18.1 % of the mean (at the point nearest threshold), prefactor
+    # 0.298 = 1.19 x the true 0.25. The paper found the opposite order (0.2 approx, 0.25 exact):
+    # its eq anal_exact as printed is not the one derived here (see compare.theory).
+    assert result.max_residual_fraction == pytest.approx(0.181, abs=0.01)
+    assert result.prefactor == pytest.approx(0.298, abs=0.005)
 
 
 def test_reduced_form_maps_the_law_onto_prefactor_times_f():
