@@ -135,3 +135,30 @@ OPTIONAL_SECTIONS = {
     "effects.flow",
     "effects.t1",
 }
+
+COMPARE = {
+    "vertex_bracket": Key(
+        "pair", [0.01, 0.08], units="m/s", doc="first guesses of v0 around the vertex threshold"
+    ),
+    "potts_bracket": Key(
+        "pair",
+        [0.01, 0.08],
+        units="pixel/MCS",
+        doc="first guesses of v0 around the Potts threshold",
+    ),
+    "relative_precision": Key(
+        "float", 0.15, low=0.005, high=2.0, doc="bisect the threshold until (hi - lo)/lo < this"
+    ),
+    "max_runs": Key("int", 14, low=2, high=200, doc="run budget of one threshold search"),
+    "velocity_factors": Key(
+        "list",
+        [1.25, 1.6, 2.2, 3.2],
+        low=1.0,
+        low_open=True,
+        doc="v0 / v_threshold of the velocity-curve runs",
+    ),
+    "area_ratios": Key(
+        "list", [8.0, 20.0], low=1.0, low_open=True, doc="LB area ratios of the size scan"
+    ),
+}
+CORE_SECTIONS["compare"] = COMPARE

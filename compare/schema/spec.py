@@ -19,8 +19,9 @@ class Key:
 
     Parameters
     ----------
-    kind : {"int", "float", "bool", "str", "pair"}
-        Value type; "pair" is a list of two floats.
+    kind : {"int", "float", "bool", "str", "pair", "list"}
+        Value type; "pair" is a list of two floats, "list" a non-empty list of floats (the
+        bounds then apply to each element).
     default : object
         Value used when the key is absent (``REQUIRED`` if it must be given).
     low, high : float, optional
@@ -52,7 +53,11 @@ class Key:
             parts.append(("> " if self.low_open else ">= ") + repr(self.low))
         if self.high is not None:
             parts.append(("< " if self.high_open else "<= ") + repr(self.high))
-        base = {"pair": "a list of two numbers", "bool": "true or false"}.get(self.kind, self.kind)
+        base = {
+            "pair": "a list of two numbers",
+            "list": "a non-empty list of numbers, each",
+            "bool": "true or false",
+        }.get(self.kind, self.kind)
         return base + (" " + " and ".join(parts) if parts else "")
 
     def check(self, name: str, value: Any) -> Any:
@@ -69,13 +74,26 @@ class Key:
         if self.kind == "pair":
             if not isinstance(value, (list, tuple)) or len(value) != 2:
                 raise bad
-            out = [self._number(name, v, bad, float) for v in value]
-            return out
+            return [float(v) for v in value if self._plain_number(v, bad)]
+        if self.kind == "list":
+            if not isinstance(value, (list, tuple)) or not value:
+                raise bad
+            return [self._number(name, v, bad, float) for v in value]
         if self.kind == "int":
             if isinstance(value, float) and value.is_integer():
                 value = int(value)
             return self._number(name, value, bad, int)
         return self._number(name, value, bad, float)
+
+    @staticmethod
+    def _plain_number(value: Any, bad: SceneError) -> bool:
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
+            raise bad
+        return True
 
     def _number(self, name: str, value: Any, bad: SceneError, cast: type) -> Any:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
