@@ -459,7 +459,8 @@ def face_walk_reference(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray,
 
 def find_crossings_reference(mesh: Mesh) -> set[tuple[int, int]]:
     """All pairs (i < j) of edges that meet away from a shared end: brute force over all pairs
-    and the 5 x 5 nearest images, plain NumPy (for tests on small meshes)."""
+    and the 5 x 5 nearest images, plain NumPy (for tests on small meshes; assumes every film is
+    shorter than the box)."""
     points, images = wrapped_segments(mesh.positions, mesh.edge_vertices, mesh.edge_shift, mesh.box)
     pairs = set()
     n_edges = mesh.n_edges

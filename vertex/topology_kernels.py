@@ -215,7 +215,9 @@ def _share_end(edge_vertices, images, i, j, kx, ky):
 
 @njit(cache=True)
 def _pair_crossing(points, images, edge_vertices, box, i, j):
-    """The image (kx, ky) of edge j that meets edge i away from a shared end, or a flag -1."""
+    """(kx, ky, True) for an image of edge j that meets edge i away from a shared end, else
+    (0, 0, False). The candidate images are those whose bounding boxes overlap edge i's, widened
+    by a rounding margin."""
     xmin_i = min(points[i, 0], points[i, 2])
     xmax_i = max(points[i, 0], points[i, 2])
     ymin_i = min(points[i, 1], points[i, 3])
@@ -224,12 +226,14 @@ def _pair_crossing(points, images, edge_vertices, box, i, j):
     xmax_j = max(points[j, 0], points[j, 2])
     ymin_j = min(points[j, 1], points[j, 3])
     ymax_j = max(points[j, 1], points[j, 3])
+    margin = 1e-9
     for kx in range(
-        int(np.ceil((xmin_i - xmax_j) / box[0])), int(np.floor((xmax_i - xmin_j) / box[0])) + 1
+        int(np.ceil((xmin_i - xmax_j) / box[0] - margin)),
+        int(np.floor((xmax_i - xmin_j) / box[0] + margin)) + 1,
     ):
         for ky in range(
-            int(np.ceil((ymin_i - ymax_j) / box[1])),
-            int(np.floor((ymax_i - ymin_j) / box[1])) + 1,
+            int(np.ceil((ymin_i - ymax_j) / box[1] - margin)),
+            int(np.floor((ymax_i - ymin_j) / box[1] + margin)) + 1,
         ):
             if _share_end(edge_vertices, images, i, j, kx, ky):
                 continue
@@ -255,7 +259,8 @@ def first_crossing_kernel(positions, edge_vertices, edge_shift, box):
 
     Edges are binned on a periodic grid of cells about two mean edge lengths wide; each edge goes
     into every cell its bounding box touches, so two edges that meet share a cell. Cost O(E) for
-    a foam of bounded edge density.
+    a foam of bounded edge density. Not detected: a film longer than the box meeting its own
+    periodic image.
     """
     n_edges = edge_vertices.shape[0]
     points, images = wrapped_segments(positions, edge_vertices, edge_shift, box)
