@@ -458,7 +458,11 @@ def relax(
         if t1 is None or np.min(stepper.work.edge_lengths) >= t1.epsilon:
             break
     return RelaxReport(
-        residual, steps, records, bool(residual < tolerance), "linear dynamics + L-BFGS"
+        residual,
+        steps,
+        records,
+        bool(residual < tolerance),
+        "linear-friction dynamics + L-BFGS + Newton-Krylov",
     )
 
 
