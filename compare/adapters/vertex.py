@@ -137,7 +137,7 @@ def run_vertex(
     v0_si = scene["effects.flow.velocity"] if has_flow else 0.0
     v0 = v0_si / units.velocity
     model = VertexModel(mesh, tuple(terms), friction, rule, t1, v0 if has_flow else None)
-    duration = scene["run.duration"] / units.time
+    duration = _duration_seconds(scene, units) / units.time
 
     def report_progress(elapsed: float, total: float) -> None:
         if progress is not None:
@@ -190,6 +190,13 @@ def run_vertex(
         draw=lambda ax: draw_mesh(ax, final, units.length, reference_pressure),
         state=state,
     )
+
+
+def _duration_seconds(scene: Scene, units: ReducedUnits) -> float:
+    """run.duration in s (``compare.api`` converts flow lengths first; direct callers may not)."""
+    if scene["run.duration_unit"] == "flow_length":
+        return scene["run.duration"] * units.length / scene["effects.flow.velocity"]
+    return scene["run.duration"]
 
 
 def _trajectory_si(samples: dict[str, np.ndarray], units: ReducedUnits) -> pd.DataFrame:

@@ -42,6 +42,7 @@ def test_plug_flow_run_in_si_units():
             "run.duration=0.3",
             "run.transient=0.1",
             "run.samples=40",
+            "run.duration_unit='model_time'",
             "vertex.relax_tolerance=1e-7",
         ],
     )
@@ -75,6 +76,7 @@ def test_scene_without_flow_or_t1():
             "run.transient=0.0",
             "run.samples=10",
             "run.relax=false",
+            "run.duration_unit='model_time'",
         ],
     )
     run = run_vertex(scene, _network())
@@ -82,3 +84,22 @@ def test_scene_without_flow_or_t1():
     assert len(run.t1_events) == 0
     assert any("no line L" in note for note in run.notes)
     assert np.all(np.diff(run.trajectory["lb_area"]) > 0)  # the LB inflates towards 3 A
+
+
+def test_duration_in_flow_lengths_is_converted():
+    # 2 flow lengths at v0 = 0.01 m/s with sqrt(A) = 3.16 mm last 2 * 0.316 s = 0.632 s.
+    scene = load_scene(
+        "quick",
+        [
+            "foam.nx=8",
+            "foam.ny=6",
+            "effects.flow.velocity=0.01",
+            "run.duration=2.0",
+            "run.transient=0.5",
+            "run.samples=10",
+            "run.duration_unit='flow_length'",
+            "vertex.relax_tolerance=1e-6",
+        ],
+    )
+    run = run_vertex(scene, _network())
+    assert run.trajectory["time"].iloc[-1] == pytest.approx(2.0 * 1e-5**0.5 / 0.01, rel=0.01)
