@@ -40,6 +40,18 @@ def build_parser() -> argparse.ArgumentParser:
     run = commands.add_parser("run", help="run one model on one scene")
     _scene_args(run)
     run.add_argument("--model", choices=("vertex", "potts"), default="vertex")
+    from .sweep import add_sweep_arguments
+
+    compare = commands.add_parser("compare", help="both models on one foam: the main job")
+    _scene_args(compare)
+    compare.add_argument(
+        "--quick", action="store_true", help="a coarse version (fewer, shorter runs)"
+    )
+    add_sweep_arguments(compare)
+    threshold = commands.add_parser("threshold", help="bracket and bisect one model's threshold")
+    _scene_args(threshold)
+    threshold.add_argument("--model", choices=("vertex", "potts"), default="vertex")
+    add_sweep_arguments(threshold)
     commands.add_parser("scenes", help="list the built-in scenes")
     return parser
 
@@ -101,6 +113,74 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+# What --quick changes: a coarser threshold, fewer velocity-curve points, shorter runs. Kept in
+# one place so the report can say exactly what a quick comparison was.
+QUICK_OVERRIDES = (
+    "compare.relative_precision=0.5",
+    "compare.max_runs=8",
+    "compare.velocity_factors=[1.5, 2.5, 4.0]",
+)
+
+
+def _sweep_options(args: argparse.Namespace):
+    from .experiments import SweepOptions
+
+    cache = None if args.no_cache else str(args.cache_dir)
+    return SweepOptions(args.workers, args.scheduler, cache, progress=not args.quiet)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .experiments import compare_models
+    from .outputs import atomic_directory
+    from .report import write_report
+    from .scene import load_scene
+
+    overrides = _overrides(args) + (list(QUICK_OVERRIDES) if args.quick else [])
+    scene = load_scene(args.scene, overrides)
+    name = Path(args.scene).stem
+    out = args.out or Path("results") / f"compare-{name}"
+    with atomic_directory(out, force=args.force) as work:
+        comparison = compare_models(scene, _sweep_options(args))
+        write_report(comparison, work)
+    for model, result in comparison.models.items():
+        lo, hi = result.threshold.bracket
+        print(
+            f"{model}: v_threshold = {result.threshold.v_threshold:.4g} "
+            f"{result.units.get('velocity', '')} (bracket {lo:.4g} .. {hi:.4g}), "
+            f"{result.n_runs} runs"
+        )
+    print(f"report in {out}/index.html ({comparison.wall_seconds:.0f} s)")
+    return 0
+
+
+def cmd_threshold(args: argparse.Namespace) -> int:
+    from .experiments import model_threshold
+    from .outputs import atomic_directory, write_json
+    from .scene import load_scene
+
+    scene = load_scene(args.scene, _overrides(args))
+    name = Path(args.scene).stem
+    out = args.out or Path("results") / f"threshold-{name}-{args.model}"
+    with atomic_directory(out, force=args.force) as work:
+        result = model_threshold(scene, args.model, _sweep_options(args))
+        data = {
+            "model": args.model,
+            "scene_source": scene.source,
+            "scene_hash": scene.content_hash(),
+            "seed": scene["foam.seed"],
+            **result.to_dict(),
+            "scene": scene.to_dict(),
+        }
+        write_json(work / "threshold.json", data)
+    lo, hi = result.bracket
+    print(
+        f"{args.model} on {name}: v_threshold = {result.v_threshold:.4g} "
+        f"(bracket {lo:.4g} .. {hi:.4g}, +-{100 * result.relative_uncertainty:.0f} %), "
+        f"{len(result.runs)} runs; {out}/threshold.json"
+    )
+    return 0
+
+
 def cmd_scenes(_args: argparse.Namespace) -> int:
     from .scene import builtin_scenes
 
@@ -108,17 +188,27 @@ def cmd_scenes(_args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"run": cmd_run, "scenes": cmd_scenes}
+COMMANDS = {
+    "run": cmd_run,
+    "compare": cmd_compare,
+    "threshold": cmd_threshold,
+    "scenes": cmd_scenes,
+}
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``foam`` console command; returns the exit status."""
     from .scene import SceneError
+    from .sweep import SweepConfigError
+    from .threshold import ThresholdNotBracketedError
 
     args = build_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except (SceneError, OutputExists) as error:
+    except ThresholdNotBracketedError as error:
+        print(f"foam: error: {error}", file=sys.stderr)
+        return 1
+    except (SceneError, OutputExists, SweepConfigError) as error:
         print(f"foam: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
 

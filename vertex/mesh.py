@@ -89,7 +89,9 @@ class Mesh:
         counts = np.bincount(tails, minlength=self.n_vertices)
         if np.any(counts != 3):
             bad = int(np.flatnonzero(counts != 3)[0])
-            raise ValueError(f"vertex {bad} has degree {counts[bad]}: the network must be trivalent")
+            raise ValueError(
+                f"vertex {bad} has degree {counts[bad]}: the network must be trivalent"
+            )
         return order.reshape(self.n_vertices, 3).astype(np.int64)
 
     def rebuild_incidence(self) -> None:
