@@ -52,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     _scene_args(threshold)
     threshold.add_argument("--model", choices=("vertex", "potts"), default="vertex")
     add_sweep_arguments(threshold)
+    bench = commands.add_parser("bench", help="run the benchmarks in benchmarks/ (source tree)")
+    bench.add_argument("--quick", action="store_true", help="small sizes only")
+    bench.add_argument("names", nargs="*", help="benchmark names (default: all), e.g. vertex_step")
     commands.add_parser("scenes", help="list the built-in scenes")
     return parser
 
@@ -181,6 +184,30 @@ def cmd_threshold(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    import subprocess
+
+    from .scene import SceneError
+
+    folder = Path(__file__).resolve().parents[1] / "benchmarks"
+    scripts = sorted(folder.glob("bench_*.py"))
+    if not scripts:
+        raise SceneError(f"no benchmarks found in {folder}: foam bench runs from a source tree")
+    known = {s.stem.removeprefix("bench_"): s for s in scripts}
+    for name in args.names:
+        if name not in known:
+            raise SceneError(
+                f"benchmark {name!r} is not allowed: expected one of {', '.join(known)}"
+            )
+    chosen = [known[n] for n in args.names] if args.names else scripts
+    status = 0
+    for script in chosen:
+        print(f"== {script.name}", flush=True)
+        command = [sys.executable, str(script)] + (["--quick"] if args.quick else [])
+        status = max(status, subprocess.call(command))
+    return status
+
+
 def cmd_scenes(_args: argparse.Namespace) -> int:
     from .scene import builtin_scenes
 
@@ -192,6 +219,7 @@ COMMANDS = {
     "run": cmd_run,
     "compare": cmd_compare,
     "threshold": cmd_threshold,
+    "bench": cmd_bench,
     "scenes": cmd_scenes,
 }
 
