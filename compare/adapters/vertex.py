@@ -238,19 +238,32 @@ def draw_mesh(ax: Any, mesh: Mesh, length: float = 1.0, reference_pressure: floa
     box = mesh.box
     polygons = bubble_polygons(mesh)
     areas = Geometry.from_mesh(mesh).areas
-    shifted = []
-    for poly in polygons:
-        centre = poly.mean(axis=0)
-        shifted.append((poly - box * np.floor(centre / box)) * length)
     pressure = reference_pressure * mesh.target_area / areas
-    faces = PolyCollection(shifted, array=pressure, cmap="coolwarm", edgecolors="none")
+    images = [np.array([i, j]) * box for i in (-1, 0, 1) for j in (-1, 0, 1)]
+    shapes, colours, lb_shapes = [], [], []
+    for k, poly in enumerate(polygons):
+        poly = poly - box * np.floor(poly.mean(axis=0) / box)
+        low, high = poly.min(axis=0), poly.max(axis=0)
+        # periodic copies only where the bubble sticks out of the box
+        for image in images:
+            if np.all(high + image > 0) and np.all(low + image < box):
+                shapes.append((poly + image) * length)
+                colours.append(pressure[k])
+                if k == mesh.large_bubble:
+                    lb_shapes.append((poly + image) * length)
+    faces = PolyCollection(shapes, array=np.array(colours), cmap="coolwarm", edgecolors="none")
     ax.add_collection(faces)
     vectors = half_edge_vectors(mesh)[0::2]
     tails = np.mod(mesh.positions[mesh.edge_vertices[:, 0]], box)
-    segments = np.stack([tails, tails + vectors], axis=1) * length
-    ax.add_collection(LineCollection(segments, colors="k", linewidths=0.6))
-    if mesh.large_bubble >= 0:
-        outline = shifted[mesh.large_bubble]
+    heads = tails + vectors
+    segments = []
+    for image in images:
+        inside = np.all(np.maximum(tails, heads) + image > 0, axis=1) & np.all(
+            np.minimum(tails, heads) + image < box, axis=1
+        )
+        segments.append(np.stack([tails[inside], heads[inside]], axis=1) + image)
+    ax.add_collection(LineCollection(np.concatenate(segments) * length, colors="k", linewidths=0.6))
+    for outline in lb_shapes:
         closed = np.vstack([outline, outline[:1]])
         ax.plot(closed[:, 0], closed[:, 1], color="gold", linewidth=2.5)
     ax.set_xlim(0, box[0] * length)
