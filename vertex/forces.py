@@ -156,6 +156,7 @@ class GasPressure:
             self.gas_modulus,
             work.pressure,
             work.face_gradient,
+            work.half_edge_gradient,
             work.force,
             work.stiffness,
         )

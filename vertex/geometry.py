@@ -180,7 +180,9 @@ class Workspace:
     edge_vectors : ndarray, shape (E, 2)
     edge_lengths : ndarray, shape (E,)
     areas, pressure, face_gradient : ndarray, shape (F,)
-        Bubble areas, pressures [gamma/sqrt(A)] and sum of |dA/dr| over each bubble's vertices.
+        Bubble areas, pressures [gamma/sqrt(A)] and a scratch buffer of the gas term.
+    half_edge_gradient : ndarray, shape (2E,)
+        Scratch buffer of the gas term (|dA/dr| at each half-edge's head).
     force, velocity : ndarray, shape (V, 2)
     stiffness, mobility : ndarray, shape (V,)
         Gershgorin bound of the energy Hessian row and friction slope dv/dF at each vertex.
@@ -193,6 +195,7 @@ class Workspace:
     areas: np.ndarray
     pressure: np.ndarray
     face_gradient: np.ndarray
+    half_edge_gradient: np.ndarray
     force: np.ndarray
     velocity: np.ndarray
     stiffness: np.ndarray
@@ -210,6 +213,7 @@ class Workspace:
             np.zeros(n_f),
             np.zeros(n_f),
             np.zeros(n_f),
+            np.zeros(2 * n_e),
             np.zeros((n_v, 2)),
             np.zeros((n_v, 2)),
             np.zeros(n_v),

@@ -142,6 +142,7 @@ def _gas_pressure(
     gas_modulus,
     pressure,
     face_gradient,
+    half_edge_gradient,
     force,
     stiffness,
 ):
@@ -168,16 +169,16 @@ def _gas_pressure(
     for h in range(2 * n_edges):
         nx, ny = _half_edge_vector(edge_vectors, half_edge_next[h])
         dx, dy = _half_edge_vector(edge_vectors, h)
-        face_gradient[half_edge_face[h]] += 0.5 * np.sqrt((dx + nx) ** 2 + (dy + ny) ** 2)
+        grad = 0.5 * np.sqrt((dx + nx) ** 2 + (dy + ny) ** 2)
+        half_edge_gradient[h] = grad
+        face_gradient[half_edge_face[h]] += grad
     # Rank-one term (G A0 / A^2) grad A grad A^T: its row sum at v is c |g_v| sum_w |g_w|.
+    for f in range(n_faces):
+        face_gradient[f] *= pressure[f] / areas[f]
     for h in range(2 * n_edges):
-        f = half_edge_face[h]
-        nx, ny = _half_edge_vector(edge_vectors, half_edge_next[h])
-        dx, dy = _half_edge_vector(edge_vectors, h)
-        grad_v = 0.5 * np.sqrt((dx + nx) ** 2 + (dy + ny) ** 2)
         e = h >> 1
         vertex = edge_vertices[e, 0] if h & 1 else edge_vertices[e, 1]
-        stiffness[vertex] += pressure[f] / areas[f] * grad_v * face_gradient[f]
+        stiffness[vertex] += face_gradient[half_edge_face[h]] * half_edge_gradient[h]
 
 
 def gas_pressure(
@@ -190,10 +191,14 @@ def gas_pressure(
     gas_modulus,
     pressure,
     face_gradient,
+    half_edge_gradient,
     force,
     stiffness,
 ) -> None:
-    """Set bubble pressures (F,) and add the gas-pressure force and stiffness bound (in place)."""
+    """Set bubble pressures (F,) and add the gas-pressure force and stiffness bound (in place).
+
+    ``face_gradient`` (F,) and ``half_edge_gradient`` (2E,) are scratch buffers.
+    """
     CALLS["gas_pressure"] += 1
     _gas_pressure(
         edge_vectors,
@@ -205,6 +210,7 @@ def gas_pressure(
         gas_modulus,
         pressure,
         face_gradient,
+        half_edge_gradient,
         force,
         stiffness,
     )
