@@ -1,0 +1,379 @@
+"""PottsModel: the driver that runs sweeps, steers the flux and records the observables.
+
+Order of one MCS: (1) the sweep advances the lattice by one MCS with the drive amplitude held
+fixed; (2) the flux feedback updates the amplitude from the small bubbles' displacement; (3) every
+``sample_every`` MCS the observables are measured and neighbour changes detected.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .lattice import Lattice
+from .observables import contact_counts
+from .state import PottsState
+from .sweep import SAMPLING, Sweep
+from .terms import AreaConstraint, BoundaryEnergy, CentreOfMassDrive, HamiltonianTerm
+
+
+@dataclass(frozen=True)
+class PottsParameters:
+    """The knobs of a Potts run. A coefficient set to None removes its term from the kernel.
+
+    Parameters
+    ----------
+    neighbour_order : int
+        Boundary-energy stencil order, 1..6 (4 = 20 neighbours).
+    temperature : float
+        T [J]; >= 0.
+    boundary_energy : float or None
+        J per unlike neighbour pair [J]; None: no boundary term.
+    area_stiffness : float or None
+        lambda [J / pixel^2]; None: no area term.
+    target_area : array of float, shape (n_bubbles,), or None
+        A_s [pixel]; default the initial areas. Also the areas the drive force is proportional to.
+    flow_velocity : float or None
+        v0 [pixel / MCS]: the drive amplitude is steered so that the mean small-bubble velocity
+        along x is v0. None: no flux feedback.
+    drive_force : float or None
+        f [J / pixel^3] held fixed (no feedback) when ``flow_velocity`` is None; the initial f of
+        the feedback otherwise. None with ``flow_velocity`` None: no drive term at all.
+    feedback_time : float
+        Response time tau of the flux feedback [MCS]; > 0.
+    mobility_estimate : float
+        Guess of the small-bubble velocity per unit f [pixel / MCS / (J / pixel^3)]; sets the
+        feedback gains (proportional 2 / (mu tau), integral 1 / (mu tau^2): critically damped if
+        the guess is right). A wrong guess changes the response time, not the steady flux.
+    connectivity : bool
+        Local connectivity constraint (no bubble ever splits).
+    sampling : {"boundary", "random"}
+        Target-site sampling of the sweep.
+    large_bubble : int or None
+        Label of the large bubble (LB); None: the bubble of largest target area if it exceeds
+        twice the median, else no LB.
+    contact_to_gain : int
+        Edge-sharing site pairs two bubbles need to become neighbours; they stop being
+        neighbours when the contact vanishes. The hysteresis keeps thermal flicker at a
+        four-fold vertex from counting as neighbour changes.
+    """
+
+    neighbour_order: int = 4
+    temperature: float = 0.5
+    boundary_energy: float | None = 1.0
+    area_stiffness: float | None = 1.0
+    target_area: np.ndarray | None = None
+    flow_velocity: float | None = None
+    drive_force: float | None = None
+    feedback_time: float = 50.0
+    mobility_estimate: float = 1.0
+    connectivity: bool = True
+    sampling: str = "boundary"
+    large_bubble: int | None = None
+    contact_to_gain: int = 3
+
+    def __post_init__(self) -> None:
+        checks = [
+            ("temperature", self.temperature, self.temperature >= 0, ">= 0"),
+            ("feedback_time", self.feedback_time, self.feedback_time > 0, "> 0"),
+            ("mobility_estimate", self.mobility_estimate, self.mobility_estimate > 0, "> 0"),
+            ("contact_to_gain", self.contact_to_gain, self.contact_to_gain >= 1, ">= 1"),
+        ]
+        for name in ("boundary_energy", "area_stiffness"):
+            value = getattr(self, name)
+            if value is not None:
+                checks.append((name, value, value > 0, "> 0 or None"))
+        if self.flow_velocity is not None:
+            checks.append(("flow_velocity", self.flow_velocity, self.flow_velocity >= 0, ">= 0"))
+        for name, value, ok, allowed in checks:
+            if not (ok and math.isfinite(value)):
+                raise ValueError(f"{name} = {value!r} is not allowed: expected {allowed}")
+        if self.sampling not in SAMPLING:
+            raise ValueError(
+                f"sampling = {self.sampling!r} is not allowed: expected one of {SAMPLING}"
+            )
+
+
+@dataclass
+class NeighbourChange:
+    """A neighbour pair gained or lost (the CPM's T1 half-events)."""
+
+    time: float
+    bubble_a: int
+    bubble_b: int
+    gained: bool
+
+
+@dataclass
+class _Feedback:
+    """Memory of the flux controller, saved with the state."""
+
+    start_time: float = 0.0
+    start_position: float = 0.0
+    integral: float = 0.0
+    base_force: float = 0.0
+
+
+class PottsModel:
+    """Cellular Potts foam on a periodic lattice.
+
+    Parameters
+    ----------
+    labels : array of int, shape (ny, nx)
+        One label per bubble, ``0 .. n - 1``, ``labels[y, x]``; x is the flow direction.
+    parameters : PottsParameters
+        Coefficients; a None coefficient removes its term.
+    seed : int or numpy.random.Generator
+        The seed of the run's one Generator (PCG64), or the Generator itself.
+    compiled : bool
+        False runs the plain-Python reference sweep (small lattices only).
+    """
+
+    def __init__(
+        self,
+        labels: np.ndarray,
+        parameters: PottsParameters | None = None,
+        seed: int | np.random.Generator = 0,
+        compiled: bool = True,
+    ) -> None:
+        self.parameters = parameters or PottsParameters()
+        labels = np.asarray(labels)
+        if labels.ndim != 2:
+            raise ValueError(f"labels shape {labels.shape} is not allowed: expected (ny, nx)")
+        self.lattice = Lattice(labels.shape[0], labels.shape[1], self.parameters.neighbour_order)
+        self.state = PottsState.from_labels(labels, self.lattice)
+        self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        self.target_area = self._target_area()
+        self.large_bubble = self._large_bubble()
+        self.terms = self._build_terms()
+        self.sweep = Sweep(
+            self.lattice,
+            self.terms,
+            self.parameters.temperature,
+            connectivity=self.parameters.connectivity,
+            sampling=self.parameters.sampling,
+            compiled=compiled,
+        )
+        small = np.ones(self.state.n_bubbles, dtype=bool)
+        if self.large_bubble is not None:
+            small[self.large_bubble] = False
+        self.small_bubbles = np.flatnonzero(small)
+        self.feedback = _Feedback(
+            start_position=self._mean_small_x(),
+            base_force=self.parameters.drive_force or 0.0,
+        )
+        self.neighbour_changes: list[NeighbourChange] = []
+        self._neighbours = self._initial_neighbours()
+        self._last_sample: dict[str, Any] | None = None
+
+    # construction ------------------------------------------------------------------------
+    def _target_area(self) -> np.ndarray:
+        target = self.parameters.target_area
+        if target is None:
+            return self.state.area.astype(np.float64)
+        target = np.asarray(target, dtype=np.float64)
+        if target.shape != (self.state.n_bubbles,):
+            raise ValueError(
+                f"target_area shape {target.shape} is not allowed: expected "
+                f"({self.state.n_bubbles},), one per bubble"
+            )
+        return target
+
+    def _large_bubble(self) -> int | None:
+        chosen = self.parameters.large_bubble
+        if chosen is not None:
+            if not 0 <= chosen < self.state.n_bubbles:
+                raise ValueError(
+                    f"large_bubble = {chosen!r} is not allowed: expected a label 0.."
+                    f"{self.state.n_bubbles - 1}"
+                )
+            return int(chosen)
+        largest = int(np.argmax(self.target_area))
+        if self.target_area[largest] > 2 * np.median(self.target_area):
+            return largest
+        return None
+
+    def _build_terms(self) -> tuple[HamiltonianTerm, ...]:
+        p = self.parameters
+        terms: list[HamiltonianTerm] = []
+        if p.boundary_energy is not None:
+            terms.append(BoundaryEnergy(self.lattice, p.boundary_energy))
+        if p.area_stiffness is not None:
+            terms.append(AreaConstraint(self.target_area, p.area_stiffness))
+        if p.flow_velocity is not None or p.drive_force is not None:
+            terms.append(CentreOfMassDrive(self.target_area, p.drive_force or 0.0, self.lattice.nx))
+        return tuple(terms)
+
+    def term(self, name: str) -> HamiltonianTerm | None:
+        """The active term called ``name`` ("boundary", "area", "drive"), or None."""
+        return next((t for t in self.terms if t.name == name), None)
+
+    # running -----------------------------------------------------------------------------
+    def run(
+        self,
+        n_mcs: int,
+        sample_every: int = 1,
+        on_sample: Callable[[dict[str, Any]], None] | None = None,
+    ) -> list[dict[str, Any]]:
+        """Advance by ``n_mcs`` Monte Carlo steps.
+
+        Parameters
+        ----------
+        n_mcs : int
+            MCS to run; >= 0.
+        sample_every : int
+            Measure every this many MCS; >= 1.
+        on_sample : callable, optional
+            Called with each sample dict (see :meth:`sample`).
+
+        Returns
+        -------
+        list of dict
+            The samples taken.
+        """
+        if isinstance(n_mcs, bool) or not isinstance(n_mcs, (int, np.integer)) or n_mcs < 0:
+            raise ValueError(f"n_mcs = {n_mcs!r} is not allowed: expected an int >= 0")
+        if not isinstance(sample_every, (int, np.integer)) or sample_every < 1:
+            raise ValueError(f"sample_every = {sample_every!r} is not allowed: expected >= 1")
+        if self._last_sample is None:
+            self._last_sample = self.sample()
+        samples = []
+        drive = self.term("drive")
+        for step in range(1, n_mcs + 1):
+            # Sweep to the next whole MCS so that feedback and samples fall on integer times.
+            end = math.floor(self.state.time + 1e-9) + 1
+            self.sweep.run(self.state, self.rng, end - self.state.time)
+            if drive is not None and self.parameters.flow_velocity is not None:
+                self._steer(drive)
+            if step % sample_every == 0:
+                sample = self.sample()
+                samples.append(sample)
+                if on_sample is not None:
+                    on_sample(sample)
+        return samples
+
+    def _mean_small_x(self) -> float:
+        s = self.small_bubbles
+        return float(np.mean(self.state.sum_x[s] / self.state.area[s]))
+
+    def _steer(self, drive: CentreOfMassDrive) -> None:
+        """PI control of f on the small bubbles' mean displacement error (pixels)."""
+        p = self.parameters
+        fb = self.feedback
+        elapsed = self.state.time - fb.start_time
+        error = p.flow_velocity * elapsed - (self._mean_small_x() - fb.start_position)
+        fb.integral += error  # one MCS per call
+        mobility, tau = p.mobility_estimate, p.feedback_time
+        drive.amplitude = (
+            fb.base_force + 2.0 * error / (mobility * tau) + fb.integral / (mobility * tau**2)
+        )
+
+    # observables -------------------------------------------------------------------------
+    def _initial_neighbours(self) -> set[tuple[int, int]]:
+        threshold = self.parameters.contact_to_gain
+        return {pair for pair, n in contact_counts(self.state.labels).items() if n >= threshold}
+
+    def _update_neighbours(self) -> None:
+        contacts = contact_counts(self.state.labels)
+        threshold = self.parameters.contact_to_gain
+        now = self.state.time
+        for pair in sorted(self._neighbours - contacts.keys()):
+            self._neighbours.discard(pair)
+            self.neighbour_changes.append(NeighbourChange(now, *pair, gained=False))
+        for pair, count in sorted(contacts.items()):
+            if count >= threshold and pair not in self._neighbours:
+                self._neighbours.add(pair)
+                self.neighbour_changes.append(NeighbourChange(now, *pair, gained=True))
+
+    def neighbours_of(self, label: int) -> list[int]:
+        """Current neighbours of a bubble (with the hysteresis of ``contact_to_gain``)."""
+        return sorted({b if a == label else a for a, b in self._neighbours if label in (a, b)})
+
+    def pressures(self) -> np.ndarray:
+        """Bubble pressures ``-2 lambda (a - A)`` [J / pixel], zeros without the area term."""
+        area_term = self.term("area")
+        if area_term is None:
+            return np.zeros(self.state.n_bubbles)
+        return area_term.pressures(self.state)
+
+    def boundary_energy(self) -> float:
+        """Total boundary energy ``J * perimeter.sum() / 2`` [J] (J = 1 without the term)."""
+        coupling = self.parameters.boundary_energy or 1.0
+        return float(coupling * self.state.perimeter.sum() / 2)
+
+    def sample(self) -> dict[str, Any]:
+        """Measure the observables now (names as in the vertex model, lengths in pixels).
+
+        Velocities are displacements since the previous sample divided by the elapsed MCS.
+        """
+        self._update_neighbours()
+        state = self.state
+        centroids = state.centroids()
+        small = self.small_bubbles
+        pressure = self.pressures()
+        lb = self.large_bubble
+        drive = self.term("drive")
+        out: dict[str, Any] = {
+            "time": state.time,
+            "mean_foam_x": float(np.mean(centroids[small, 0])),
+            "mean_foam_y": float(np.mean(centroids[small, 1])),
+            "mean_pressure": float(np.mean(pressure)),
+            "pressure_std": float(np.std(pressure)),
+            "boundary_energy": self.boundary_energy(),
+            "area_mean": float(np.mean(state.area[small])),
+            "area_std": float(np.std(state.area[small])),
+            "driving_force": drive.amplitude if drive is not None else 0.0,
+            "neighbour_changes_total": len(self.neighbour_changes),
+            "boundary_sites": state.n_boundary,
+        }
+        if lb is not None:
+            out.update(
+                lb_x=float(centroids[lb, 0]),
+                lb_y=float(centroids[lb, 1]),
+                lb_area=int(state.area[lb]),
+                lb_pressure=float(pressure[lb]),
+                lb_sides=len(self.neighbours_of(lb)),
+                neighbour_changes_lb=sum(
+                    1 for c in self.neighbour_changes if lb in (c.bubble_a, c.bubble_b)
+                ),
+            )
+        previous = self._last_sample
+        elapsed = state.time - previous["time"] if previous else 0.0
+        for key, position in (("mean_foam_v", "mean_foam_"), ("lb_v", "lb_")):
+            for axis in ("x", "y"):
+                name = position + axis
+                if name in out and previous is not None and elapsed > 0:
+                    out[key + axis] = (out[name] - previous[name]) / elapsed
+                elif name in out:
+                    out[key + axis] = 0.0
+        self._last_sample = out
+        return out
+
+    # checkpoints -------------------------------------------------------------------------
+    def checkpoint(self) -> dict[str, Any]:
+        """Everything needed to resume bit-identically: state copy, RNG state, controller."""
+        state = self.state.copy()
+        state.rng_state = self.rng.bit_generator.state
+        drive = self.term("drive")
+        return {
+            "state": state,
+            "feedback": _Feedback(**vars(self.feedback)),
+            "drive_force": drive.amplitude if drive is not None else None,
+            "neighbours": set(self._neighbours),
+            "last_sample": dict(self._last_sample) if self._last_sample else None,
+        }
+
+    def restore(self, checkpoint: dict[str, Any]) -> None:
+        """Return to a :meth:`checkpoint` (same parameters): the run continues bit-identically."""
+        self.state = checkpoint["state"].copy()
+        self.rng.bit_generator.state = checkpoint["state"].rng_state
+        self.feedback = _Feedback(**vars(checkpoint["feedback"]))
+        drive = self.term("drive")
+        if drive is not None:
+            drive.amplitude = checkpoint["drive_force"]
+        self._neighbours = set(checkpoint["neighbours"])
+        self._last_sample = checkpoint["last_sample"]

@@ -1,0 +1,68 @@
+"""The composed delta: every known term has a slot; an empty slot (None) is compiled out.
+
+``composed_delta(..., boundary, area_term, drive)`` takes one parameter tuple per slot of
+``SLOTS``, or ``None`` for a term the scene does not list. Its numba implementation is chosen at
+compile time from the argument *types* (an ``@overload``): a NoneType slot gets a function that
+returns the constant 0.0, which LLVM folds away, so an absent term is not in the machine code,
+and the whole composition is inlined into the sweep. The sweep itself is a module-level function,
+so ``cache=True`` stores one specialisation per pattern of Nones on disk.
+
+Two simpler designs were measured and dropped: a fold of closures over the term kernels compiles
+the same code, but numba keys a closure's disk cache on its cells and a captured dispatcher
+pickles with a per-process id (every run recompiled, the cache grew); and a plain ``@njit``
+composition with ``if slot is not None`` branches is not inlined (``inline="always"`` defeats the
+pruning), which halved the attempt rate.
+
+To add a term: add its name to ``SLOTS`` and its kernel to ``_KERNELS``.
+"""
+
+from __future__ import annotations
+
+from numba import njit, types
+from numba.extending import overload
+
+from .area import area_delta
+from .boundary import boundary_delta
+from .drive import drive_delta
+
+SLOTS = ("boundary", "area", "drive")
+_KERNELS = (boundary_delta, area_delta, drive_delta)
+
+
+@njit(inline="always")
+def _absent(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
+    return 0.0
+
+
+def composed_delta(
+    labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive
+):
+    """Sum of the deltas of the filled slots (plain-Python version, used by the reference)."""
+    total = 0.0
+    for kernel, params in zip(_KERNELS, (boundary, area_term, drive), strict=True):
+        if params is not None:
+            total += kernel.py_func(
+                labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params
+            )
+    return total
+
+
+@overload(composed_delta, inline="always")
+def _composed_delta_for_types(
+    labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive
+):
+    first, second, third = (
+        _absent if isinstance(slot, (types.NoneType, types.Omitted)) else kernel
+        for slot, kernel in zip((boundary, area_term, drive), _KERNELS, strict=True)
+    )
+
+    def implementation(
+        labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive
+    ):
+        return (
+            first(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary)
+            + second(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, area_term)
+            + third(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, drive)
+        )
+
+    return implementation
