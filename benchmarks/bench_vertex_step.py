@@ -1,11 +1,13 @@
 """Vertex-steps per second of the full vertex step (forces, friction, dt, T1 scan + T1s, flow).
 
 Run by hand (one core): ``NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/bench_vertex_step.py``.
-Foams of 1e3, 1e4 and 1e5 bubbles (hexagonal, one bubble's reference area raised to 20 and not
-relaxed, so it inflates and T1s happen) flowing at v0 = 0.5 reduced (above threshold), P0 = 100,
-epsilon 0.05, exponent 2/3. The plain-NumPy reference step runs in the same process on the same
-foams (fewer steps). Also printed: bytes of state per vertex and the time saved when an effect is
-absent (no flow / no T1 / linear friction).
+Foams of 1e3, 1e4 and 1e5 bubbles (hexagonal, vertices displaced by up to 0.2 sqrt(A) with a
+seeded generator, one bubble's reference area raised to 20, not relaxed) flowing at v0 = 0.5
+reduced (above threshold), P0 = 100, exponent 2/3, with epsilon = 0.2 (inside the scene range) so
+that T1s happen from the first steps even in short timings: the T1 path is part of the cost.
+The plain-NumPy reference step runs in the same process on the same foams (fewer steps). Also
+printed: bytes of state per vertex and the time saved when an effect is absent (no flow / no T1 /
+linear friction).
 """
 
 from __future__ import annotations
@@ -27,14 +29,19 @@ TERMS = (LineTension(1.0), GasPressure(100.0))
 SIZES = ((40, 26, 300, 10), (126, 80, 60, 3), (400, 250, 8, 1))  # nx, ny, fast steps, numpy steps
 
 
+EPSILON = 0.2
+
+
 def foam(nx: int, ny: int) -> Mesh:
     net = hexagonal(nx, ny)
+    rng = np.random.default_rng(7)
+    positions = net.positions + rng.uniform(-0.2, 0.2, net.positions.shape)
     target = net.target_area.copy()
     lb = (ny // 2) * nx + nx // 4
     target[lb] = 20.0
     return Mesh(
         net.box,
-        net.positions,
+        positions,
         net.edge_vertices,
         net.edge_shift,
         net.half_edge_face,
@@ -64,7 +71,9 @@ def time_numpy(mesh: Mesh, steps: int) -> float:
     line = walk_line(mesh, 0.75 * mesh.box[0])
     start = time.perf_counter()
     for _ in range(steps):
-        reference_step(mesh, first, TERMS, PlateFriction(), TimeStepRule(), T1Settings(), 0.5, line)
+        reference_step(
+            mesh, first, TERMS, PlateFriction(), TimeStepRule(), T1Settings(EPSILON), 0.5, line
+        )
     return mesh.n_vertices * steps / (time.perf_counter() - start)
 
 
@@ -76,9 +85,9 @@ def main() -> None:
     absent = {}
     for nx, ny, steps, numpy_steps in SIZES:
         mesh = foam(nx, ny)
-        fast, flips = time_fast(mesh, steps, PlateFriction(), T1Settings(), 0.5)
+        fast, flips = time_fast(mesh, steps, PlateFriction(), T1Settings(EPSILON), 0.5)
         slow = time_numpy(mesh, numpy_steps)
-        stepper = Stepper(mesh, TERMS, PlateFriction(), TimeStepRule(), T1Settings(), 0.5)
+        stepper = Stepper(mesh, TERMS, PlateFriction(), TimeStepRule(), T1Settings(EPSILON), 0.5)
         arrays = [mesh.positions, mesh.edge_vertices, mesh.edge_shift, mesh.half_edge_face]
         arrays += [mesh.half_edge_next, mesh.target_area, mesh.vertex_half_edges]
         state = sum(a.nbytes for a in arrays) + stepper.work.nbytes()
@@ -88,9 +97,11 @@ def main() -> None:
         )
         if nx == SIZES[1][0]:
             absent = {
-                "no flow": time_fast(mesh, steps, PlateFriction(), T1Settings(), None)[0],
+                "no flow": time_fast(mesh, steps, PlateFriction(), T1Settings(EPSILON), None)[0],
                 "no t1": time_fast(mesh, steps, PlateFriction(), None, 0.5)[0],
-                "linear friction": time_fast(mesh, steps, PlateFriction(1.0), T1Settings(), 0.5)[0],
+                "linear friction": time_fast(
+                    mesh, steps, PlateFriction(1.0), T1Settings(EPSILON), 0.5
+                )[0],
                 "all effects": fast,
             }
     print("effects absent (1e4 bubbles), vertex-steps/s and time per step saved:")

@@ -198,6 +198,12 @@ def perform_t1s(
         ends = {int(mesh.edge_vertices[edge, 0]), int(mesh.edge_vertices[edge, 1])}
         if touched & ends:
             continue
+        # A T1 removes only this edge from the two bubbles beside it, so the next half-edge of
+        # each stays in its bubble: an O(1) way to keep face_first valid.
+        for half in (2 * int(edge), 2 * int(edge) + 1):
+            face = mesh.half_edge_face[half]
+            if face_first[face] == half:
+                face_first[face] = mesh.half_edge_next[half]
         record = apply_t1(mesh, int(edge), settings.new_length)
         records.append(record)
         if getattr(record, "refused", False):

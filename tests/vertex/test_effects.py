@@ -35,8 +35,8 @@ def test_without_t1_edges_are_never_scanned():
     calls, _ = _run((LineTension(), GasPressure(100.0)), PlateFriction(), flow=0.1)
     assert calls.get("short_edges", 0) == 0
     assert calls["drive_line"] > 10
-    with_t1, _ = _run((LineTension(), GasPressure(100.0)), PlateFriction(), T1Settings(), 0.1)
-    assert with_t1["short_edges"] == with_t1["move"] + 0 or with_t1["short_edges"] > 10
+    with_t1, result = _run((LineTension(), GasPressure(100.0)), PlateFriction(), T1Settings(), 0.1)
+    assert with_t1["short_edges"] == result.steps  # the scan runs once per step when listed
 
 
 def test_linear_friction_never_calls_the_power_law():
