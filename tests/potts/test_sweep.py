@@ -1,0 +1,204 @@
+"""The Metropolis sweep: reference twin, cache bookkeeping, sampling equivalence, connectivity."""
+
+import numpy as np
+import pytest
+
+from potts.lattice import RING, Lattice
+from potts.model import PottsModel, PottsParameters
+from potts.observables import component_count, max_component_count
+from potts.state import PottsState
+from potts.sweep import Sweep, keeps_bubbles_connected, plain_python
+from potts.terms import KERNEL_REQUESTS, AreaConstraint, BoundaryEnergy, CentreOfMassDrive
+
+
+def _all_terms(lattice, state, force=0.2):
+    target = state.area.astype(float)
+    return [
+        BoundaryEnergy(lattice, 1.0),
+        AreaConstraint(target, 0.5),
+        CentreOfMassDrive(target, force, lattice.nx),
+    ]
+
+
+def test_compiled_sweep_equals_plain_python_reference(random_foam):
+    lattice = Lattice(*random_foam.shape, 4)
+    start = PottsState.from_labels(random_foam, lattice)
+    results = []
+    for compiled in (True, False):
+        state = start.copy()
+        sweep = Sweep(lattice, _all_terms(lattice, state), 2.0, compiled=compiled)
+        counts = sweep.run(state, np.random.default_rng(11), duration=1e9, max_attempts=4000)
+        results.append((state, counts))
+    (fast, fast_counts), (slow, slow_counts) = results
+    assert fast_counts == slow_counts and fast_counts[1] > 300  # many copies really happened
+    for name in ("labels", "area", "perimeter", "sum_x", "sum_y", "unlike_count"):
+        assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
+    assert fast.time == slow.time
+    assert fast.consistency_errors(lattice) == []
+
+
+def test_plain_python_reference_runs_no_compiled_code():
+    reference = plain_python(Sweep.__init__.__globals__["metropolis_sweep"])
+    seen, stack = set(), [reference]
+    while stack:
+        function = stack.pop()
+        for name in function.__code__.co_names:
+            value = function.__globals__.get(name)
+            assert not hasattr(value, "py_func"), f"{name} is still a numba dispatcher"
+            if callable(value) and hasattr(value, "__code__") and value not in seen:
+                seen.add(value)
+                stack.append(value)
+
+
+def test_caches_and_total_area_after_a_long_driven_run(random_foam):
+    # Acceptance 7: the periodic lattice conserves the total area exactly.
+    lattice = Lattice(*random_foam.shape, 4)
+    state = PottsState.from_labels(random_foam, lattice)
+    n_bubbles = state.n_bubbles
+    sweep = Sweep(lattice, _all_terms(lattice, state, force=1.0), 1.5)
+    sweep.run(state, np.random.default_rng(5), duration=300.0)
+    assert state.area.sum() == lattice.n_sites
+    assert np.array_equal(np.bincount(state.labels.ravel(), minlength=n_bubbles), state.area)
+    assert np.all(state.area > 0) and state.labels.max() == n_bubbles - 1
+    assert state.consistency_errors(lattice) == []
+    # The drive moved the foam along +x by many pixels (unwrapped), so the images were exercised.
+    start = PottsState.from_labels(random_foam, lattice)
+    assert np.mean(state.sum_x / state.area - start.sum_x / start.area) > 5.0
+
+
+def test_zero_temperature_never_raises_the_energy(random_foam):
+    lattice = Lattice(*random_foam.shape, 4)
+    state = PottsState.from_labels(random_foam, lattice)
+    sweep = Sweep(lattice, _all_terms(lattice, state)[:2], 0.0)
+    energies = [sweep.total_energy(state)]
+    for _ in range(20):
+        sweep.run(state, np.random.default_rng(len(energies)), duration=1.0)
+        energies.append(sweep.total_energy(state))
+    assert np.all(np.diff(energies) <= 1e-9)
+    assert energies[-1] < energies[0] - 50  # and it did relax
+
+
+def _replica_statistics(labels, sampling, seed):
+    lattice = Lattice(*labels.shape, 4)
+    state = PottsState.from_labels(labels, lattice)
+    target = state.area.astype(float)
+    terms = [BoundaryEnergy(lattice, 1.0), AreaConstraint(target, 1.0)]
+    sweep = Sweep(lattice, terms, 2.0, sampling=sampling)
+    rng = np.random.default_rng(seed)
+    energy = [state.perimeter.sum() / 2]
+    for _ in range(30):
+        sweep.run(state, rng, 1.0)
+        energy.append(state.perimeter.sum() / 2)
+    excess = []
+    for _ in range(60):
+        sweep.run(state, rng, 1.0)
+        excess.append(state.area - target)
+    excess = np.array(excess)
+    # The mean over all bubbles is fixed (total area conserved): compare one bubble's mean.
+    return np.array(energy), excess[:, 0].mean(), excess.var()
+
+
+def test_boundary_sampling_is_random_site_sampling(random_foam):
+    """Acceptance 2: same energy relaxation per MCS and same area statistics, within errors."""
+    # Start ragged (a hot, connected foam) so that the boundary energy relaxes a lot.
+    hot = PottsModel(random_foam, PottsParameters(temperature=8.0), seed=0)
+    hot.run(10)
+    stats = {}
+    for sampling in ("boundary", "random"):
+        runs = [_replica_statistics(hot.state.labels, sampling, seed) for seed in range(10)]
+        stats[sampling] = [np.array(values) for values in zip(*runs, strict=True)]
+    (energy_b, mean_b, var_b), (energy_r, mean_r, var_r) = stats["boundary"], stats["random"]
+
+    def agree(a, b, axis=0):
+        error = np.sqrt(a.var(axis=axis, ddof=1) / len(a) + b.var(axis=axis, ddof=1) / len(b))
+        return np.abs(a.mean(axis=axis) - b.mean(axis=axis)) / error
+
+    relaxation = energy_b[:, 0].mean() - energy_b[:, -1].mean()
+    assert relaxation > 20 * energy_b[:, -1].std()  # the curve is a real relaxation
+    z_energy = agree(energy_b[:, 1:], energy_r[:, 1:])
+    assert np.max(z_energy) < 4.0, z_energy
+    assert agree(mean_b, mean_r) < 3.0
+    assert agree(var_b, var_r) < 3.0
+    # Both give var(a) = T / (2 lambda) = 1 to within the boundary-tension corrections.
+    assert 0.7 < var_b.mean() < 1.2
+
+
+@pytest.mark.parametrize("order", [1, 4])
+def test_connectivity_constraint_prevents_fragmentation(random_foam, order):
+    """Acceptance 6: hot foam fragments without the constraint and never with it."""
+    pieces = {}
+    for connectivity in (False, True):
+        model = PottsModel(
+            random_foam,
+            PottsParameters(neighbour_order=order, temperature=3.0, connectivity=connectivity),
+            seed=3,
+        )
+        worst = []
+        for _ in range(40):
+            model.run(1)
+            worst.append(max_component_count(model.state.labels))
+        pieces[connectivity] = max(worst)
+    assert pieces[False] >= 2
+    assert pieces[True] == 1
+
+
+def test_local_connectivity_test_is_sufficient(random_foam):
+    """Every copy the local test allows keeps both bubbles in one piece (global check)."""
+    model = PottsModel(random_foam, PottsParameters(temperature=6.0), seed=4)
+    model.run(10)  # ragged, connected bubbles
+    state, lattice = model.state, model.lattice
+    labels = state.labels
+    allowed = refused = 0
+    for site in state.boundary_sites[: state.n_boundary]:
+        y, x = divmod(int(site), lattice.nx)
+        old = int(labels[y, x])
+        ring = {int(labels[(y + dy) % lattice.ny, (x + dx) % lattice.nx]) for dy, dx in RING}
+        for new in ring - {old}:
+            ok = keeps_bubbles_connected(
+                labels, lattice.wrap_y, lattice.wrap_x, RING[:, 0], RING[:, 1], y, x, old, new
+            )
+            if not ok:
+                refused += 1
+                continue
+            allowed += 1
+            trial = labels.copy()
+            trial[y, x] = new
+            assert component_count(trial, old) == 1 and component_count(trial, new) == 1
+    assert allowed > 300 and refused > 30
+
+
+def test_only_listed_terms_are_built(random_foam):
+    """Acceptance 9: a term the parameters do not list is never asked for its kernel."""
+    before = KERNEL_REQUESTS.copy()
+    PottsModel(random_foam, PottsParameters(area_stiffness=None), seed=0)
+    assert KERNEL_REQUESTS["area"] == before["area"]
+    assert KERNEL_REQUESTS["drive"] == before["drive"]
+    assert KERNEL_REQUESTS["boundary"] == before["boundary"] + 1
+    PottsModel(random_foam, PottsParameters(boundary_energy=None, flow_velocity=0.01), seed=0)
+    assert KERNEL_REQUESTS["boundary"] == before["boundary"] + 1
+    assert KERNEL_REQUESTS["area"] == before["area"] + 1
+    assert KERNEL_REQUESTS["drive"] == before["drive"] + 1
+
+
+def test_without_area_term_areas_drift_freely(random_foam):
+    # Behavioural side of acceptance 9: with the area slot empty nothing holds the areas.
+    constrained = PottsModel(random_foam, PottsParameters(temperature=2.0), seed=1)
+    free = PottsModel(random_foam, PottsParameters(temperature=2.0, area_stiffness=None), seed=1)
+    for model in (constrained, free):
+        model.run(100)
+    spread = [np.std(m.state.area - m.target_area) for m in (constrained, free)]
+    assert spread[0] < 2.0 < 5.0 < spread[1]
+
+
+def test_checkpoint_resumes_bit_identically(random_foam):
+    parameters = PottsParameters(temperature=1.5, flow_velocity=0.05, feedback_time=5.0)
+    model = PottsModel(random_foam, parameters, seed=9)
+    model.run(5)
+    saved = model.checkpoint()
+    first = model.run(7)
+    labels_first = model.state.labels.copy()
+    model.restore(saved)
+    second = model.run(7)
+    assert np.array_equal(labels_first, model.state.labels)
+    assert [s["driving_force"] for s in first] == [s["driving_force"] for s in second]
+    assert first[-1]["driving_force"] != first[0]["driving_force"]  # the feedback was active
