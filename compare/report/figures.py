@@ -1,0 +1,448 @@
+"""The report's matplotlib figures, each built from a :class:`compare.experiments.Comparison`.
+
+Every builder returns a :class:`Drawn` (the figure and notes on the pieces it had to leave out)
+or raises :class:`Unavailable` with the reason the page prints in place of the figure. No
+simulation happens here: the builders only read DataFrames, fits and example runs.
+
+Axes are model-neutral where the two models share them: lengths in small-bubble sizes sqrt(A)
+(each model's ``length_scale``), times in flow lengths t v0 / sqrt(A), velocities over v0.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")  # the report is written on machines without a display
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from numpy.typing import ArrayLike, NDArray  # noqa: E402
+
+from .. import theory  # noqa: E402
+
+__all__ = [
+    "Unavailable",
+    "Drawn",
+    "MODEL_COLOURS",
+    "png_base64",
+    "moving_average",
+    "lb_velocity",
+    "relative_trajectory",
+    "lb_t1_times",
+    "predicted_exponents",
+    "foams_figure",
+    "trajectory_figure",
+    "velocity_time_figure",
+    "reduced_figure",
+    "size_figure",
+]
+
+MODEL_COLOURS = {"vertex": "#1f4e9c", "potts": "#c0392b"}
+SMOOTHING_SAMPLES = 5
+"""Samples in the centred moving average of the LB velocity: light enough to keep the T1 jumps."""
+
+
+class Unavailable(Exception):
+    """A figure (or a piece of one) cannot be drawn; the message is the reason shown."""
+
+
+@dataclass
+class Drawn:
+    """A finished figure and the pieces it left out ("potts: no example run")."""
+
+    figure: Figure
+    notes: list[str] = field(default_factory=list)
+
+
+def png_base64(figure: Figure, dpi: int = 100) -> str:
+    """Encode ``figure`` as base64 PNG text and close it (figures are never left open)."""
+    buffer = io.BytesIO()
+    try:
+        # No "Software" text chunk: the page must hold no network address, even encoded.
+        figure.savefig(buffer, format="png", dpi=dpi, metadata={"Software": None})
+    finally:
+        plt.close(figure)
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def _colour(model: str) -> str:
+    return MODEL_COLOURS.get(model, "#555555")
+
+
+# --------------------------------------------------------------------------- series helpers
+
+
+def moving_average(values: ArrayLike, width: int) -> NDArray:
+    """Centred moving average over ``width`` samples, windows shrinking at the ends.
+
+    Parameters
+    ----------
+    values : array, shape (n,)
+    width : int
+        Odd number of samples, >= 1 (1 returns the input).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        A constant series is returned unchanged, ends included (the windows are renormalised).
+    """
+    values = np.asarray(values, dtype=float)
+    if int(width) != width or width < 1 or width % 2 == 0:
+        raise ValueError(f"width = {width!r} is not allowed: expected an odd integer >= 1")
+    if width == 1 or values.size == 0:
+        return values.copy()
+    kernel = np.ones(int(width))
+    counts = np.convolve(np.ones_like(values), kernel, mode="same")
+    return np.convolve(values, kernel, mode="same") / counts
+
+
+def lb_velocity(time: ArrayLike, lb_x: ArrayLike, width: int = SMOOTHING_SAMPLES) -> NDArray:
+    """LB velocity along the flow: central finite difference of ``lb_x``, lightly smoothed.
+
+    Parameters
+    ----------
+    time : array, shape (n,)
+        Strictly increasing sample times [model time], n >= 2.
+    lb_x : array, shape (n,)
+        Unwrapped LB centroid x [model length].
+    width : int
+        Samples of the centred moving average (see :func:`moving_average`).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        v_LB [model length / model time].
+    """
+    time = np.asarray(time, dtype=float)
+    lb_x = np.asarray(lb_x, dtype=float)
+    if time.shape != lb_x.shape or time.size < 2 or np.any(np.diff(time) <= 0):
+        raise ValueError("time must increase strictly and match lb_x in shape (n >= 2)")
+    return moving_average(np.gradient(lb_x, time), min(width, _odd_at_most(time.size)))
+
+
+def _odd_at_most(n: int) -> int:
+    return n if n % 2 else n - 1
+
+
+def relative_trajectory(trajectory: pd.DataFrame, v0: float, length_scale: float) -> pd.DataFrame:
+    """LB path relative to the imposed flow, in small-bubble sizes, starting at the origin.
+
+    Returns
+    -------
+    DataFrame
+        Columns ``time`` [model time], ``x`` = (lb_x - lb_x(0) - v0 (t - t(0))) / sqrt(A) and
+        ``y`` = (lb_y - lb_y(0)) / sqrt(A) [-].
+    """
+    if not math.isfinite(length_scale) or length_scale <= 0:
+        raise ValueError(f"length_scale = {length_scale!r} is not allowed: expected > 0")
+    time = trajectory["time"].to_numpy(float)
+    x = trajectory["lb_x"].to_numpy(float)
+    y = trajectory["lb_y"].to_numpy(float)
+    return pd.DataFrame(
+        {
+            "time": time,
+            "x": (x - x[0] - v0 * (time - time[0])) / length_scale,
+            "y": (y - y[0]) / length_scale,
+        }
+    )
+
+
+def lb_t1_times(t1_events: pd.DataFrame | None) -> NDArray:
+    """Times of the T1 events that involve the LB [model time], sorted."""
+    if t1_events is None or len(t1_events) == 0 or "involves_lb" not in t1_events:
+        return np.empty(0)
+    mask = t1_events["involves_lb"].fillna(False).astype(bool).to_numpy()
+    return np.sort(t1_events["time"].to_numpy(float)[mask])
+
+
+def predicted_exponents() -> dict[str, float]:
+    """Exponents of v_th against D/d to compare a size scan with (eq vth and experiment)."""
+    bubble, large = theory.ThresholdLength.BUBBLE, theory.ThresholdLength.LARGE_BUBBLE
+    alpha = theory.VERTEX_FRICTION_EXPONENT
+    return {
+        "L_geo = d, alpha = 2/3": theory.threshold_exponent(alpha, bubble),
+        "L_geo = D, alpha = 2/3": theory.threshold_exponent(alpha, large),
+        "L_geo = d, alpha = 0.5": theory.threshold_exponent(0.5, bubble),
+        "L_geo = D, alpha = 0.5": theory.threshold_exponent(0.5, large),
+        "experiment": -theory.EXPERIMENTAL_THRESHOLD_EXPONENT,
+    }
+
+
+# --------------------------------------------------------------------------- example runs
+
+
+@dataclass(frozen=True)
+class _Example:
+    model: str
+    run: Any
+    v0: float
+    length_scale: float
+
+
+def _examples(models: Mapping[str, Any], notes: list[str], need_flow: bool) -> list[_Example]:
+    """The models' example runs that can be drawn; the others become notes."""
+    found = []
+    for name, result in models.items():
+        run = getattr(result, "example", None)
+        if run is None:
+            notes.append(f"{name}: not available: no example run")
+            continue
+        model_run = run.model_run
+        v0 = float(run.summary.get("v0", getattr(model_run, "flow_velocity", 0.0)) or 0.0)
+        length = float(getattr(model_run, "length_scale", math.nan))
+        if need_flow and not (v0 > 0 and length > 0):
+            notes.append(f"{name}: not available: example run has v0 = {v0!r}, sqrt(A) = {length}")
+            continue
+        found.append(_Example(name, run, v0, length))
+    return found
+
+
+def _none_left(notes: list[str]) -> Unavailable:
+    return Unavailable("; ".join(notes) if notes else "no model in the comparison")
+
+
+def foams_figure(models: Mapping[str, Any]) -> Drawn:
+    """The example runs' final foams side by side (same distance travelled by the flow)."""
+    notes: list[str] = []
+    examples = _examples(models, notes, need_flow=False)
+    drawable = []
+    for example in examples:
+        if getattr(example.run.model_run, "draw", None) is None:
+            notes.append(f"{example.model}: not available: the model run has no drawing function")
+        else:
+            drawable.append(example)
+    if not drawable:
+        raise _none_left(notes)
+    figure, axes = plt.subplots(1, len(drawable), figsize=(6.0 * len(drawable), 4.6), squeeze=False)
+    for ax, example in zip(axes[0], drawable, strict=True):
+        example.run.model_run.draw(ax)
+        units = example.run.summary.get("units", {}) or {}
+        ax.set_title(f"{example.model}: v0 = {example.v0:.3g} {units.get('velocity', '')}")
+        ax.set_aspect("equal")
+        ax.set_xlabel(f"x [{units.get('length', 'model length')}]")
+        ax.set_ylabel(f"y [{units.get('length', 'model length')}]")
+    figure.tight_layout()
+    return Drawn(figure, notes)
+
+
+def trajectory_figure(models: Mapping[str, Any]) -> Drawn:
+    """LB path relative to the flow, (x - v0 t, y) in bubble sizes, LB T1s as dots."""
+    notes: list[str] = []
+    examples = _examples(models, notes, need_flow=True)
+    if not examples:
+        raise _none_left(notes)
+    figure, ax = plt.subplots(figsize=(8.0, 4.6))
+    for example in examples:
+        path = relative_trajectory(example.run.trajectory, example.v0, example.length_scale)
+        colour = _colour(example.model)
+        ax.plot(path["x"], path["y"], color=colour, label=example.model)
+        ax.plot(path["x"].iloc[:1], path["y"].iloc[:1], "o", color=colour, mfc="white")
+        t1 = lb_t1_times(example.run.t1_events)
+        t1 = t1[(t1 >= path["time"].iloc[0]) & (t1 <= path["time"].iloc[-1])]
+        if t1.size:
+            ax.plot(
+                np.interp(t1, path["time"], path["x"]),
+                np.interp(t1, path["time"], path["y"]),
+                ".",
+                color=colour,
+                markersize=5,
+                label=f"{example.model}: LB T1",
+            )
+    ax.set_xlabel("(x_LB - v0 t) / sqrt(A)  [bubble sizes, > 0: ahead of the flow]")
+    ax.set_ylabel("y_LB / sqrt(A)  [bubble sizes]")
+    ax.axvline(0.0, color="0.7", linewidth=0.8)
+    ax.legend(loc="best", fontsize=8)
+    figure.tight_layout()
+    return Drawn(figure, notes)
+
+
+def velocity_time_figure(models: Mapping[str, Any]) -> Drawn:
+    """v_LB / v0 against time in flow lengths, one panel per model, LB T1s marked (Fig vdet)."""
+    notes: list[str] = []
+    examples = []
+    for example in _examples(models, notes, need_flow=True):
+        if len(example.run.trajectory) < 2:
+            notes.append(f"{example.model}: not available: fewer than two trajectory samples")
+        else:
+            examples.append(example)
+    if not examples:
+        raise _none_left(notes)
+    figure, axes = plt.subplots(len(examples), 1, figsize=(9.0, 2.8 * len(examples)), squeeze=False)
+    for ax, example in zip(axes[:, 0], examples, strict=True):
+        trajectory = example.run.trajectory
+        time = trajectory["time"].to_numpy(float)
+        flow_time = example.v0 / example.length_scale  # flow lengths per model time
+        velocity = lb_velocity(time, trajectory["lb_x"].to_numpy(float)) / example.v0
+        colour = _colour(example.model)
+        window = example.run.summary.get("window")
+        if window and all(w is not None and math.isfinite(w) for w in window):
+            ax.axvspan(window[0] * flow_time, window[1] * flow_time, color="0.93", zorder=0)
+        for moment in lb_t1_times(example.run.t1_events):
+            ax.axvline(moment * flow_time, color="0.55", linewidth=0.6, zorder=1)
+        ax.axhline(1.0, color="k", linestyle=":", linewidth=0.8)
+        ax.plot(time * flow_time, velocity, color=colour, linewidth=1.2, zorder=2)
+        ax.set_ylabel("v_LB / v0")
+        ax.set_title(
+            f"{example.model}: grey lines = LB T1 events, shaded = measurement window",
+            fontsize=9,
+        )
+    axes[-1, 0].set_xlabel("t v0 / sqrt(A)  [flow lengths]")
+    figure.tight_layout()
+    return Drawn(figure, notes)
+
+
+# --------------------------------------------------------------------------- laws and sizes
+
+
+def _migrating_points(curve: pd.DataFrame) -> pd.DataFrame:
+    rows = curve[curve["migrating"].astype(bool) & (curve["x"] < 1.0)]
+    return rows[np.isfinite(rows["y"].to_numpy(float))]
+
+
+def fit_threshold_ratio(result: Any, fit: Any) -> float:
+    """v_th(fit) / v_th(bracket): maps the curve's x (bracketed threshold) to the fit's x."""
+    return float(fit.v_threshold) / float(result.threshold.v_threshold)
+
+
+def reduced_figure(models: Mapping[str, Any], size_ratio: float) -> Drawn:
+    """(v_LB - v0)/(v0 D/d) against v_th/v0 with eq anal_approx and eq anal_exact (Fig vdev0fit).
+
+    The points' x uses each model's bracketed threshold (the curve's ``x`` column). A fitted law
+    c f(v_th,fit / v0) is drawn at the same abscissa, c f(x v_th,fit / v_th), so that the curve
+    and the points it was fitted to line up.
+    """
+    notes: list[str] = []
+    figure, ax = plt.subplots(figsize=(8.0, 5.0))
+    x = np.linspace(1e-3, 0.999, 400)
+    drawn_points = 0
+    fitted = {"anal_approx": False, "anal_exact": False}
+    for name, result in models.items():
+        colour = _colour(name)
+        curve = result.curve
+        if curve is None or len(curve) == 0 or "x" not in curve:
+            notes.append(f"{name}: not available: no velocity curve")
+            continue
+        points = _migrating_points(curve)
+        if len(points) == 0:
+            notes.append(f"{name}: not available: no migrating point above threshold")
+        else:
+            error = points["y_err"].to_numpy(float)
+            ax.errorbar(
+                points["x"],
+                points["y"],
+                yerr=np.where(np.isfinite(error), error, 0.0),
+                fmt="o",
+                color=colour,
+                capsize=3,
+                label=f"{name} (runs)",
+            )
+            drawn_points += len(points)
+        for law, fit, style in (
+            ("anal_approx", result.fit_approx, "-"),
+            ("anal_exact", result.fit_exact, "-."),
+        ):
+            if fit is None:
+                continue
+            fitted[law] = True
+            ratio = fit_threshold_ratio(result, fit)
+            y = fit.prefactor * np.asarray(fit.reduced_law(np.clip(x * ratio, 0.0, None)))
+            ax.plot(x, y, style, color=colour, label=f"{name}: {law} x {fit.prefactor:.3g}")
+        if result.fit_approx is None:
+            notes.append(f"{name}: anal_approx fit not available: fewer than 3 migrating points")
+    if drawn_points == 0:
+        plt.close(figure)
+        raise _none_left(notes)
+    for law, done in fitted.items():
+        if not done:
+            notes.append(f"{law}: no fitted prefactor, drawn dashed with prefactor 1")
+    if not fitted["anal_approx"]:
+        ax.plot(x, theory.relative_velocity_approx(x), "--", color="k", label="anal_approx x 1")
+    if not fitted["anal_exact"] and size_ratio > 1.0:
+        ax.plot(
+            x,
+            theory.relative_velocity_exact(x, size_ratio),
+            "--",
+            color="0.45",
+            label=f"anal_exact x 1 (D/d = {size_ratio:.3g})",
+        )
+    ax.set_xlim(0.0, 1.05)
+    ax.set_ylim(bottom=0.0)
+    ax.set_xlabel("v_th / v0")
+    ax.set_ylabel("(v_LB - v0) / (v0 D/d)")
+    ax.legend(loc="best", fontsize=8)
+    figure.tight_layout()
+    return Drawn(figure, notes)
+
+
+def size_figure(models: Mapping[str, Any]) -> Drawn:
+    """v_th / v_th(largest LB) against D/d, log-log, fitted and predicted slopes."""
+    notes: list[str] = []
+    scans = []
+    for name, result in models.items():
+        sizes = result.sizes
+        if sizes is None or len(sizes) == 0:
+            notes.append(f"{name}: not available: no size scan")
+        elif sizes["size_ratio"].nunique() < 2:
+            notes.append(f"{name}: not available: the size scan has one LB size")
+        else:
+            scans.append((name, result, sizes.sort_values("size_ratio")))
+    if not scans:
+        raise _none_left(notes)
+    figure, ax = plt.subplots(figsize=(8.0, 5.0))
+    low = min(float(s["size_ratio"].min()) for _, _, s in scans)
+    high = max(float(s["size_ratio"].max()) for _, _, s in scans)
+    for name, result, sizes in scans:
+        colour = _colour(name)
+        ratio = sizes["size_ratio"].to_numpy(float)
+        reference = float(sizes["v_threshold"].iloc[-1])  # at the largest LB
+        value = sizes["v_threshold"].to_numpy(float) / reference
+        error = (
+            np.abs(
+                np.vstack(
+                    [
+                        sizes["v_threshold"] - sizes["bracket_low"],
+                        sizes["bracket_high"] - sizes["v_threshold"],
+                    ]
+                )
+            )
+            / reference
+        )
+        ax.errorbar(ratio, value, yerr=error, fmt="o", color=colour, capsize=3, label=name)
+        fit = result.size_fit
+        if fit is None:
+            notes.append(f"{name}: exponent not available: no power-law fit")
+            continue
+        line = np.geomspace(ratio.min(), ratio.max(), 50)
+        ax.plot(
+            line,
+            fit.prefactor * line**fit.exponent / reference,
+            color=colour,
+            label=f"{name} fit: {fit.exponent:.2f} +- {fit.exponent_stderr:.2f}",
+        )
+    line = np.geomspace(low, high, 50)
+    styles = ["--", ":", (0, (5, 1, 1, 1)), (0, (1, 3)), "-."]
+    for (label, exponent), style in zip(predicted_exponents().items(), styles, strict=True):
+        ax.plot(
+            line,
+            (line / high) ** exponent,
+            linestyle=style,
+            color="0.4",
+            linewidth=0.9,
+            label=f"{label}: {exponent:.2f}",
+        )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("D/d")
+    ax.set_ylabel("v_th / v_th(largest LB)")
+    ax.legend(loc="best", fontsize=7)
+    figure.tight_layout()
+    return Drawn(figure, notes)

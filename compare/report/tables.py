@@ -1,0 +1,243 @@
+"""The report's tables and its agreement numbers, as plain strings ready for HTML.
+
+A model that lacks a piece (no fit, one LB size) keeps its row, with "not available: <reason>"
+in the cells that would hold the missing numbers, so that no cell is ever empty.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .figures import Unavailable, fit_threshold_ratio, predicted_exponents
+
+__all__ = [
+    "Table",
+    "PAPER_PREFACTORS",
+    "Agreement",
+    "agreement",
+    "number",
+    "plus_minus",
+    "thresholds_table",
+    "fits_table",
+    "exponents_table",
+    "cost_table",
+]
+
+PAPER_PREFACTORS = {"anal_approx": 0.2, "anal_exact": 0.25}
+"""Prefactors the paper fitted at D/d = 3 (Fig vdev0fit)."""
+AGREEMENT_SIGMAS = 2.0
+
+
+@dataclass(frozen=True)
+class Table:
+    """Column headers and rows of strings."""
+
+    columns: list[str]
+    rows: list[list[str]]
+
+
+def number(value: Any, digits: int = 3) -> str:
+    """``value`` to ``digits`` significant figures; "n/a" for None or NaN."""
+    if value is None:
+        return "n/a"
+    value = float(value)
+    return f"{value:.{digits}g}" if math.isfinite(value) else "n/a"
+
+
+def plus_minus(value: float, error: float) -> str:
+    """``value ± error``, the error to 2 significant figures and the value to the same decimal."""
+    value, error = float(value), float(error)
+    if not (math.isfinite(error) and error > 0):
+        return f"{number(value, 4)} ± {number(error, 2)}"
+    decimals = max(0, 1 - math.floor(math.log10(error)))
+    return f"{value:.{decimals}f} ± {error:.{decimals}f}"
+
+
+def thresholds_table(models: Mapping[str, Any]) -> Table:
+    """Bracketed threshold of each model on the scene's LB."""
+    rows = []
+    for name, result in models.items():
+        threshold = result.threshold
+        low, high = threshold.bracket
+        flags = [] if threshold.converged else ["not converged"]
+        flags += [] if threshold.monotone else ["non-monotone"]
+        rows.append(
+            [
+                name,
+                number(threshold.v_threshold, 4),
+                f"[{number(low, 4)}, {number(high, 4)})",
+                f"{100.0 * threshold.relative_uncertainty:.2g} %",
+                str((result.units or {}).get("velocity", "model units")),
+                str(len(threshold.runs)),
+                ", ".join(flags) or "converged",
+            ]
+        )
+    columns = ["model", "v_th", "bracket", "relative uncertainty", "units", "runs", "search"]
+    return Table(columns, rows)
+
+
+def fits_table(models: Mapping[str, Any]) -> Table:
+    """Fits of the velocity curve to eq anal_approx (both models) and eq anal_exact (vertex)."""
+    rows = []
+    for name, result in models.items():
+        laws = [("anal_approx", result.fit_approx)]
+        if result.fit_exact is not None or name == "vertex":
+            laws.append(("anal_exact", result.fit_exact))
+        for law, fit in laws:
+            paper = number(PAPER_PREFACTORS[law], 2)
+            if fit is None:
+                missing = "not available: no fit (fewer than 3 migrating points or no convergence)"
+                rows.append([name, law, missing, "n/a", "n/a", "n/a", paper])
+                continue
+            rows.append(
+                [
+                    name,
+                    law,
+                    plus_minus(fit.v_threshold, fit.v_threshold_stderr),
+                    plus_minus(fit.prefactor, fit.prefactor_stderr),
+                    f"{100.0 * fit.max_residual_fraction:.3g} %",
+                    number(fit.reduced_chi2),
+                    paper,
+                ]
+            )
+    columns = [
+        "model",
+        "law",
+        "fitted v_th",
+        "prefactor",
+        "max |residual| / mean",
+        "chi2 / dof",
+        "paper's prefactor (D/d = 3)",
+    ]
+    return Table(columns, rows)
+
+
+def exponents_table(models: Mapping[str, Any]) -> Table:
+    """Fitted exponent of v_th against D/d, and its distance to each prediction in sigmas."""
+    predictions = predicted_exponents()
+    rows = []
+    for name, result in models.items():
+        sizes = result.sizes
+        count = 0 if sizes is None else int(sizes["size_ratio"].nunique())
+        fit = result.size_fit
+        if fit is None:
+            reason = f"not available: {count} LB size{'s' if count != 1 else ''}"
+            rows.append([name, str(count), reason] + [number(p) for p in predictions.values()])
+            continue
+        span = f"{number(sizes['size_ratio'].min())} to {number(sizes['size_ratio'].max())}"
+        cells = [name, f"{count} ({span})", plus_minus(fit.exponent, fit.exponent_stderr)]
+        for predicted in predictions.values():
+            sigmas = (fit.exponent - predicted) / fit.exponent_stderr
+            cells.append(f"{number(predicted)} ({sigmas:+.1f} σ)")
+        rows.append(cells)
+    columns = ["model", "LB sizes (D/d)", "exponent"] + [f"{label}" for label in predictions]
+    return Table(columns, rows)
+
+
+def cost_table(models: Mapping[str, Any], wall_seconds: float) -> Table:
+    """Runs and seconds spent, per model and in total."""
+    rows = []
+    for name, result in models.items():
+        wall = getattr(result, "wall_seconds", None)
+        rows.append(
+            [
+                name,
+                str(result.n_runs),
+                number(result.cpu_seconds),
+                number(wall) if wall is not None else "not recorded per model",
+            ]
+        )
+    runs = sum(int(result.n_runs) for result in models.values())
+    cpu = sum(float(result.cpu_seconds) for result in models.values())
+    rows.append(["total", str(runs), number(cpu), number(wall_seconds)])
+    return Table(["model", "runs", "CPU seconds", "wall seconds"], rows)
+
+
+@dataclass(frozen=True)
+class Agreement:
+    """How well the Potts velocity curve agrees with the vertex model's.
+
+    Attributes
+    ----------
+    prefactor_ratio, prefactor_ratio_stderr : float
+        c_potts / c_vertex of eq anal_approx, and its standard error (independent fits).
+    points : int
+        Potts points above threshold with a finite, positive error bar.
+    within_own_law : int
+        Those within 2 sigma of the Potts fit, c_potts f(v_th,fit / v0): the shape collapses.
+    within_vertex_law : int
+        Those within 2 sigma of c_vertex f(v_th,fit / v0): the vertex law with its prefactor,
+        each model keeping its own threshold (thresholds are in different units).
+    """
+
+    prefactor_ratio: float
+    prefactor_ratio_stderr: float
+    points: int
+    within_own_law: int
+    within_vertex_law: int
+
+
+def agreement(models: Mapping[str, Any]) -> Agreement:
+    """The agreement paragraph's numbers; :class:`Unavailable` (raised) says what is missing."""
+    for name in ("vertex", "potts"):
+        if name not in models:
+            raise Unavailable(f"{name} was not run")
+        if models[name].fit_approx is None:
+            raise Unavailable(f"{name} has no anal_approx fit")
+    vertex, potts = models["vertex"].fit_approx, models["potts"].fit_approx
+    ratio = potts.prefactor / vertex.prefactor
+    ratio_stderr = abs(ratio) * math.hypot(
+        potts.prefactor_stderr / potts.prefactor, vertex.prefactor_stderr / vertex.prefactor
+    )
+    curve = models["potts"].curve
+    points = curve[curve["migrating"].astype(bool) & (curve["x"] < 1.0)]
+    sigma = points["y_err"].to_numpy(float)
+    usable = np.isfinite(sigma) & (sigma > 0) & np.isfinite(points["y"].to_numpy(float))
+    x = points["x"].to_numpy(float)[usable] * fit_threshold_ratio(models["potts"], potts)
+    y, sigma = points["y"].to_numpy(float)[usable], sigma[usable]
+    shape = np.asarray(potts.reduced_law(x))
+
+    def within(prefactor: float) -> int:
+        return int(np.sum(np.abs(y - prefactor * shape) <= AGREEMENT_SIGMAS * sigma))
+
+    return Agreement(
+        prefactor_ratio=float(ratio),
+        prefactor_ratio_stderr=float(ratio_stderr),
+        points=int(usable.sum()),
+        within_own_law=within(potts.prefactor),
+        within_vertex_law=within(vertex.prefactor),
+    )
+
+
+def agreement_sentences(models: Mapping[str, Any]) -> str:
+    """The agreement paragraph, numbers included, or "not available: <reason>"."""
+    try:
+        found = agreement(models)
+    except Unavailable as missing:
+        return f"Agreement of the two models not available: {missing}."
+    vertex, potts = models["vertex"].fit_approx, models["potts"].fit_approx
+    text = (
+        "Reduced prefactors of eq anal_approx: vertex "
+        f"{plus_minus(vertex.prefactor, vertex.prefactor_stderr)}, Potts "
+        f"{plus_minus(potts.prefactor, potts.prefactor_stderr)}; ratio Potts / vertex = "
+        f"{found.prefactor_ratio:.2f} ± {found.prefactor_ratio_stderr:.2f}"
+    )
+    if found.prefactor_ratio_stderr > 0:
+        sigmas = abs(found.prefactor_ratio - 1.0) / found.prefactor_ratio_stderr
+        text += f" ({sigmas:.1f} σ from 1)"
+    text += ". "
+    if found.points == 0:
+        return text + "No Potts point above threshold has an error bar to test the collapse with."
+    share = 100.0 / found.points
+    return text + (
+        f"Potts points within {AGREEMENT_SIGMAS:g} σ of their own fitted law: "
+        f"{found.within_own_law} of {found.points} ({share * found.within_own_law:.0f} %); "
+        f"within {AGREEMENT_SIGMAS:g} σ of the vertex law (vertex prefactor, each model's own "
+        f"threshold): {found.within_vertex_law} of {found.points} "
+        f"({share * found.within_vertex_law:.0f} %)."
+    )
