@@ -216,7 +216,7 @@ class PottsModel:
     def run(
         self,
         n_mcs: int,
-        sample_every: int = 1,
+        sample_every: int | None = 1,
         on_sample: Callable[[dict[str, Any]], None] | None = None,
     ) -> list[dict[str, Any]]:
         """Advance by ``n_mcs`` Monte Carlo steps.
@@ -225,8 +225,8 @@ class PottsModel:
         ----------
         n_mcs : int
             MCS to run; >= 0.
-        sample_every : int
-            Measure every this many MCS; >= 1.
+        sample_every : int or None
+            Measure every this many MCS; >= 1. None: no samples (the cheapest way to advance).
         on_sample : callable, optional
             Called with each sample dict (see :meth:`sample`).
 
@@ -237,9 +237,11 @@ class PottsModel:
         """
         if isinstance(n_mcs, bool) or not isinstance(n_mcs, (int, np.integer)) or n_mcs < 0:
             raise ValueError(f"n_mcs = {n_mcs!r} is not allowed: expected an int >= 0")
-        if not isinstance(sample_every, (int, np.integer)) or sample_every < 1:
+        if sample_every is not None and (
+            not isinstance(sample_every, (int, np.integer)) or sample_every < 1
+        ):
             raise ValueError(f"sample_every = {sample_every!r} is not allowed: expected >= 1")
-        if self._last_sample is None:
+        if self._last_sample is None and sample_every is not None:
             self._last_sample = self.sample()
         samples = []
         drive = self.term("drive")
@@ -249,7 +251,7 @@ class PottsModel:
             self.sweep.run(self.state, self.rng, end - self.state.time)
             if drive is not None and self.parameters.flow_velocity is not None:
                 self._steer(drive)
-            if step % sample_every == 0:
+            if sample_every is not None and step % sample_every == 0:
                 sample = self.sample()
                 samples.append(sample)
                 if on_sample is not None:
