@@ -2,8 +2,17 @@
 
 Foam: 12 x 8 honeycomb (P0 = 100 reduced, epsilon 0.05, epsilon' 0.075, exponent 2/3) with one
 bubble's reference area set to 7 and relaxed (it stays a 6-sided, stretched hexagon: no T1 is
-needed at this ratio). Smaller than the prototype's 24 x 14 with an LB of 20, so the threshold
-sits elsewhere: measured plug flow at v0 = 0.05 and migration at v0 = 0.3 and 0.6.
+needed at this ratio). Smaller than the prototype's 24 x 14 with an LB of 20, to stay fast.
+
+Measured on this foam over 24 flow lengths, split in thirds (relative LB velocity / v0, LB T1s):
+v0 = 0.3: (0.044, 2), (0.000, 0), (0.000, 0): the early T1s are the start-up transient and the
+LB then moves with the foam: plug flow. v0 = 0.6: (0.128, 7), (0.086, 3), (0.135, 15) and
+v0 = 1.0: (0.147, 8), (0.165, 12), (0.133, 8): steady migration. So the threshold lies between
+0.3 and 0.6 here; windows of a few flow lengths would have called v0 = 0.3 migrating. On the
+prototype's 24 x 14 foam with an LB of 20 (14-sided after 12 T1s while inflating, as in the
+prototype) this implementation gives plug flow at v0 = 0.5 and 0.7 and migration at 0.85
+(+0.47) and 1.0 (+0.61) over 40 flow lengths: a threshold between 0.7 and 0.85, well above the
+prototype's 0.1 - 0.15, which came from windows of 6 flow lengths that include the transient.
 """
 
 import numpy as np
@@ -73,18 +82,21 @@ def test_plug_flow_below_threshold(foam_with_lb):
 
 def test_migration_above_threshold_grows_with_v0(foam_with_lb):
     # Acceptance 7: faster than v0 with recurring LB T1s; the relative velocity grows with v0.
+    # Measured: (v_LB - v0)/v0 = 0.111 at v0 = 0.6 (18 LB T1s in the window), 0.149 at 1.0 (20).
     relative = []
-    for v0 in (0.3, 0.6):
-        lb_velocity, lb_t1, _ = _window(foam_with_lb, v0)
-        assert lb_velocity > 1.02 * v0
-        assert lb_t1 >= 2
+    for v0 in (0.6, 1.0):
+        lb_velocity, lb_t1, _ = _window(foam_with_lb, v0, lengths=24.0)
+        assert lb_velocity > 1.05 * v0
+        assert lb_t1 >= 5
         relative.append((lb_velocity - v0) / v0)
     assert relative[1] > relative[0]
 
 
 def test_halving_the_time_step_changes_relative_velocity_little(foam_with_lb):
-    # Acceptance 8 at v0 = 0.3 (the stiffness limit sets dt here, so safety halves dt).
-    full, _, run_full = _window(foam_with_lb, 0.3, safety=0.5)
-    half, _, run_half = _window(foam_with_lb, 0.3, safety=0.25)
+    # Acceptance 8 at v0 = 0.6 (the stiffness limit sets dt here, so safety halves dt).
+    # Measured: 0.1107 v0 with safety 0.5 and with 0.25 (mean dt 5.5e-4 and 2.8e-4). At v0 = 1.0
+    # the change is 2.1 % (0.1492 -> 0.1460): T1 sequences start to differ there.
+    full, _, run_full = _window(foam_with_lb, 0.6, safety=0.5, lengths=24.0)
+    half, _, run_half = _window(foam_with_lb, 0.6, safety=0.25, lengths=24.0)
     assert run_half.state.dt_sum / run_half.steps < 0.6 * run_full.state.dt_sum / run_full.steps
-    assert abs((half - 0.3) - (full - 0.3)) < 0.02 * abs(full - 0.3)
+    assert abs(half - full) < 0.02 * abs(full - 0.6)
