@@ -30,11 +30,11 @@ def test_prescribed_force_moves_vertex_at_friction_law_velocity(exponent):
     # Acceptance 4. A honeycomb vertex with edges at 90, 210, 330 deg pushed along x sweeps
     # S = 0.5 l (1 + 1/2 + 1/2) = l, so |v| = (F / (k l))^(1/exponent).
     mesh = honeycomb(4, 4)
-    vectors = mesh.positions[mesh.edge_vertices[:, 1]] - mesh.positions[mesh.edge_vertices[:, 0]]
     vertex = next(
         v
         for v in range(mesh.n_vertices)
-        if np.isclose(sorted(np.rad2deg(np.arctan2(*_out_vectors(mesh, v).T[::-1])) % 360)[0], 90.0)
+        if np.any(np.isclose(_out_vectors(mesh, v)[:, 0], 0))
+        and _out_vectors(mesh, v)[:, 1].max() > 0.5
     )
     push = 0.3
     stepper = Stepper(
@@ -51,7 +51,6 @@ def test_prescribed_force_moves_vertex_at_friction_law_velocity(exponent):
     assert abs(velocity[vertex, 1]) < 1e-12
     others = np.delete(velocity, vertex, axis=0)
     assert np.all(others == 0.0)
-    assert vectors is not None
 
 
 def _out_vectors(mesh, vertex):
