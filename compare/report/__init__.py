@@ -16,9 +16,7 @@ from collections.abc import Callable
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
-from typing import Any
-
-import matplotlib.pyplot as plt
+from typing import TYPE_CHECKING, Any
 
 from .. import theory
 from ..outputs import write_json
@@ -44,6 +42,9 @@ from .tables import (
     thresholds_table,
 )
 
+if TYPE_CHECKING:
+    from ..experiments import Comparison
+
 __all__ = ["write_report", "agreement", "FIGURE_IDS", "TABLE_IDS"]
 
 FIGURE_IDS = ("fig-foams", "fig-trajectory", "fig-velocity-time", "fig-reduced", "fig-size")
@@ -64,14 +65,11 @@ def _ordered(models: dict[str, Any]) -> dict[str, Any]:
 
 
 def _figure(identifier: str, caption: str, build: Callable[[], Drawn]) -> str:
-    before = set(plt.get_fignums())
     try:
         drawn = build()
     except Unavailable as missing:
         return html.unavailable_figure(identifier, str(missing), caption)
     except Exception as error:  # noqa: BLE001 - one bad figure must not lose a sweep's report
-        for number_ in set(plt.get_fignums()) - before:
-            plt.close(number_)
         warnings.warn(f"report figure {identifier} failed: {error!r}", stacklevel=2)
         reason = f"the figure failed: {type(error).__name__}: {error}"
         return html.unavailable_figure(identifier, reason, caption)
@@ -96,7 +94,7 @@ def _table(identifier: str, caption: str, build: Callable[[], Table]) -> str:
     return html.table(identifier, content, caption)
 
 
-def _header(comparison: Any) -> list[tuple[str, str]]:
+def _header(comparison: Comparison) -> list[tuple[str, str]]:
     scene = comparison.scene
     models = ", ".join(_ordered(comparison.models)) or "none"
     return [
@@ -123,7 +121,7 @@ READING = (
 )
 
 
-def _captions(comparison: Any) -> dict[str, str]:
+def _captions(comparison: Comparison) -> dict[str, str]:
     duration = comparison.scene["run.duration"]
     unit = comparison.scene["run.duration_unit"].replace("_", " ")
     return {
@@ -173,7 +171,7 @@ def _size_agreement(models: dict[str, Any]) -> str:
     )
 
 
-def _write_data(comparison: Any, out_dir: Path) -> list[str]:
+def _write_data(comparison: Comparison, out_dir: Path) -> list[str]:
     written = []
     for name, result in _ordered(comparison.models).items():
         if result.curve is not None:
@@ -186,7 +184,7 @@ def _write_data(comparison: Any, out_dir: Path) -> list[str]:
     return written
 
 
-def write_report(comparison: Any, out_dir: Path) -> Path:
+def write_report(comparison: Comparison, out_dir: Path) -> Path:
     """Write ``index.html``, ``results-<model>.csv`` and ``threshold-<model>.json``.
 
     Parameters

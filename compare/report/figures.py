@@ -17,28 +17,20 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import matplotlib
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")  # the report is written on machines without a display
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from numpy.typing import ArrayLike, NDArray  # noqa: E402
-
-from .. import theory  # noqa: E402
+from .. import theory
+from .series import lb_t1_times, lb_velocity, predicted_exponents, relative_trajectory
 
 __all__ = [
     "Unavailable",
     "Drawn",
     "MODEL_COLOURS",
+    "new_figure",
     "png_base64",
-    "moving_average",
-    "lb_velocity",
-    "relative_trajectory",
-    "lb_t1_times",
-    "predicted_exponents",
     "foams_figure",
     "trajectory_figure",
     "velocity_time_figure",
@@ -47,8 +39,6 @@ __all__ = [
 ]
 
 MODEL_COLOURS = {"vertex": "#1f4e9c", "potts": "#c0392b"}
-SMOOTHING_SAMPLES = 5
-"""Samples in the centred moving average of the LB velocity: light enough to keep the T1 jumps."""
 
 
 class Unavailable(Exception):
@@ -63,118 +53,29 @@ class Drawn:
     notes: list[str] = field(default_factory=list)
 
 
+def new_figure(width: float, height: float) -> Figure:
+    """A figure on its own Agg canvas [inches].
+
+    Not made through pyplot: the report never touches pyplot's global list of open figures or
+    its backend, so writing one from a notebook leaves the notebook's plotting alone, and a
+    figure is freed as soon as it is saved and dropped (nothing to close).
+    """
+    figure = Figure(figsize=(width, height))
+    FigureCanvasAgg(figure)
+    return figure
+
+
 def png_base64(figure: Figure, dpi: int = 100) -> str:
-    """Encode ``figure`` as base64 PNG text and close it (figures are never left open)."""
+    """Encode ``figure`` as base64 PNG text, then clear it."""
     buffer = io.BytesIO()
-    try:
-        # No "Software" text chunk: the page must hold no network address, even encoded.
-        figure.savefig(buffer, format="png", dpi=dpi, metadata={"Software": None})
-    finally:
-        plt.close(figure)
+    # No "Software" text chunk: the page must hold no network address, even encoded.
+    figure.savefig(buffer, format="png", dpi=dpi, metadata={"Software": None})
+    figure.clear()
     return base64.b64encode(buffer.getvalue()).decode("ascii")
 
 
 def _colour(model: str) -> str:
     return MODEL_COLOURS.get(model, "#555555")
-
-
-# --------------------------------------------------------------------------- series helpers
-
-
-def moving_average(values: ArrayLike, width: int) -> NDArray:
-    """Centred moving average over ``width`` samples, windows shrinking at the ends.
-
-    Parameters
-    ----------
-    values : array, shape (n,)
-    width : int
-        Odd number of samples, >= 1 (1 returns the input).
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        A constant series is returned unchanged, ends included (the windows are renormalised).
-    """
-    values = np.asarray(values, dtype=float)
-    if int(width) != width or width < 1 or width % 2 == 0:
-        raise ValueError(f"width = {width!r} is not allowed: expected an odd integer >= 1")
-    if width == 1 or values.size == 0:
-        return values.copy()
-    kernel = np.ones(int(width))
-    counts = np.convolve(np.ones_like(values), kernel, mode="same")
-    return np.convolve(values, kernel, mode="same") / counts
-
-
-def lb_velocity(time: ArrayLike, lb_x: ArrayLike, width: int = SMOOTHING_SAMPLES) -> NDArray:
-    """LB velocity along the flow: central finite difference of ``lb_x``, lightly smoothed.
-
-    Parameters
-    ----------
-    time : array, shape (n,)
-        Strictly increasing sample times [model time], n >= 2.
-    lb_x : array, shape (n,)
-        Unwrapped LB centroid x [model length].
-    width : int
-        Samples of the centred moving average (see :func:`moving_average`).
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        v_LB [model length / model time].
-    """
-    time = np.asarray(time, dtype=float)
-    lb_x = np.asarray(lb_x, dtype=float)
-    if time.shape != lb_x.shape or time.size < 2 or np.any(np.diff(time) <= 0):
-        raise ValueError("time must increase strictly and match lb_x in shape (n >= 2)")
-    return moving_average(np.gradient(lb_x, time), min(width, _odd_at_most(time.size)))
-
-
-def _odd_at_most(n: int) -> int:
-    return n if n % 2 else n - 1
-
-
-def relative_trajectory(trajectory: pd.DataFrame, v0: float, length_scale: float) -> pd.DataFrame:
-    """LB path relative to the imposed flow, in small-bubble sizes, starting at the origin.
-
-    Returns
-    -------
-    DataFrame
-        Columns ``time`` [model time], ``x`` = (lb_x - lb_x(0) - v0 (t - t(0))) / sqrt(A) and
-        ``y`` = (lb_y - lb_y(0)) / sqrt(A) [-].
-    """
-    if not math.isfinite(length_scale) or length_scale <= 0:
-        raise ValueError(f"length_scale = {length_scale!r} is not allowed: expected > 0")
-    time = trajectory["time"].to_numpy(float)
-    x = trajectory["lb_x"].to_numpy(float)
-    y = trajectory["lb_y"].to_numpy(float)
-    return pd.DataFrame(
-        {
-            "time": time,
-            "x": (x - x[0] - v0 * (time - time[0])) / length_scale,
-            "y": (y - y[0]) / length_scale,
-        }
-    )
-
-
-def lb_t1_times(t1_events: pd.DataFrame | None) -> NDArray:
-    """Times of the T1 events that involve the LB [model time], sorted."""
-    if t1_events is None or len(t1_events) == 0 or "involves_lb" not in t1_events:
-        return np.empty(0)
-    mask = t1_events["involves_lb"].fillna(False).astype(bool).to_numpy()
-    return np.sort(t1_events["time"].to_numpy(float)[mask])
-
-
-def predicted_exponents() -> dict[str, float]:
-    """Exponents of v_th against D/d to compare a size scan with (eq vth and experiment)."""
-    bubble, large = theory.ThresholdLength.BUBBLE, theory.ThresholdLength.LARGE_BUBBLE
-    alpha = theory.VERTEX_FRICTION_EXPONENT
-    return {
-        "L_geo = d, alpha = 2/3": theory.threshold_exponent(alpha, bubble),
-        "L_geo = D, alpha = 2/3": theory.threshold_exponent(alpha, large),
-        "L_geo = d, alpha = 0.5": theory.threshold_exponent(0.5, bubble),
-        "L_geo = D, alpha = 0.5": theory.threshold_exponent(0.5, large),
-        "experiment": -theory.EXPERIMENTAL_THRESHOLD_EXPONENT,
-    }
 
 
 # --------------------------------------------------------------------------- example runs
@@ -222,7 +123,8 @@ def foams_figure(models: Mapping[str, Any]) -> Drawn:
             drawable.append(example)
     if not drawable:
         raise _none_left(notes)
-    figure, axes = plt.subplots(1, len(drawable), figsize=(6.0 * len(drawable), 4.6), squeeze=False)
+    figure = new_figure(6.0 * len(drawable), 4.6)
+    axes = figure.subplots(1, len(drawable), squeeze=False)
     for ax, example in zip(axes[0], drawable, strict=True):
         example.run.model_run.draw(ax)
         units = example.run.summary.get("units", {}) or {}
@@ -240,7 +142,8 @@ def trajectory_figure(models: Mapping[str, Any]) -> Drawn:
     examples = _examples(models, notes, need_flow=True)
     if not examples:
         raise _none_left(notes)
-    figure, ax = plt.subplots(figsize=(8.0, 4.6))
+    figure = new_figure(8.0, 4.6)
+    ax = figure.subplots()
     for example in examples:
         path = relative_trajectory(example.run.trajectory, example.v0, example.length_scale)
         colour = _colour(example.model)
@@ -276,7 +179,8 @@ def velocity_time_figure(models: Mapping[str, Any]) -> Drawn:
             examples.append(example)
     if not examples:
         raise _none_left(notes)
-    figure, axes = plt.subplots(len(examples), 1, figsize=(9.0, 2.8 * len(examples)), squeeze=False)
+    figure = new_figure(9.0, 2.8 * len(examples))
+    axes = figure.subplots(len(examples), 1, squeeze=False)
     for ax, example in zip(axes[:, 0], examples, strict=True):
         trajectory = example.run.trajectory
         time = trajectory["time"].to_numpy(float)
@@ -321,7 +225,8 @@ def reduced_figure(models: Mapping[str, Any], size_ratio: float) -> Drawn:
     and the points it was fitted to line up.
     """
     notes: list[str] = []
-    figure, ax = plt.subplots(figsize=(8.0, 5.0))
+    figure = new_figure(8.0, 5.0)
+    ax = figure.subplots()
     x = np.linspace(1e-3, 0.999, 400)
     drawn_points = 0
     fitted = {"anal_approx": False, "anal_exact": False}
@@ -359,7 +264,6 @@ def reduced_figure(models: Mapping[str, Any], size_ratio: float) -> Drawn:
         if result.fit_approx is None:
             notes.append(f"{name}: anal_approx fit not available: fewer than 3 migrating points")
     if drawn_points == 0:
-        plt.close(figure)
         raise _none_left(notes)
     for law, done in fitted.items():
         if not done:
@@ -397,7 +301,8 @@ def size_figure(models: Mapping[str, Any]) -> Drawn:
             scans.append((name, result, sizes.sort_values("size_ratio")))
     if not scans:
         raise _none_left(notes)
-    figure, ax = plt.subplots(figsize=(8.0, 5.0))
+    figure = new_figure(8.0, 5.0)
+    ax = figure.subplots()
     low = min(float(s["size_ratio"].min()) for _, _, s in scans)
     high = max(float(s["size_ratio"].max()) for _, _, s in scans)
     for name, result, sizes in scans:

@@ -30,7 +30,7 @@ from compare.fitting import (
     reduced_relative_velocity,
 )
 from compare.report import FIGURE_IDS, TABLE_IDS, write_report
-from compare.report.figures import lb_velocity, moving_average, relative_trajectory
+from compare.report.series import lb_velocity, moving_average, relative_trajectory
 from compare.report.tables import agreement
 from compare.result import empty_t1_table
 from compare.scene import load_scene
@@ -390,6 +390,22 @@ def test_missing_pieces_say_not_available(comparison, tmp_path, case, reasons):
     for sources in page.figures.values():
         for src in sources:
             assert _decode_png(src)[:8] == PNG_SIGNATURE
+
+
+def test_report_leaves_pyplot_alone(comparison, tmp_path):
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    backend, open_before = matplotlib.get_backend(), plt.get_fignums()
+    write_report(comparison, tmp_path)
+    # figures live on their own Agg canvases: none left open, the user's backend unchanged
+    assert plt.get_fignums() == open_before
+    assert matplotlib.get_backend() == backend
+
+
+def test_out_dir_must_exist(comparison, tmp_path):
+    with pytest.raises(NotADirectoryError, match="out_dir"):
+        write_report(comparison, tmp_path / "missing")
 
 
 def test_lb_velocity_recovers_a_constant_velocity():
