@@ -1,0 +1,130 @@
+"""Benchmark of the Potts Metropolis sweep: copy attempts per second on one core.
+
+Run from the repository root::
+
+    .venv/bin/python benchmarks/bench_potts_sweep.py          # 256^2, 1024^2, 4096^2
+    .venv/bin/python benchmarks/bench_potts_sweep.py --quick  # 256^2 and 1024^2 only
+
+What is measured
+----------------
+* attempts/s of the compiled sweep at neighbour order 4 with the area constraint and the drive
+  (and the boundary energy), T = 1, on brick-wall foams of 100-pixel bubbles (three-fold
+  vertices like a hexagonal foam), after a warm-up MCS; fewer attempts on the big lattices;
+* the same lattice with one term (or the connectivity test) left out: what is not listed is not
+  compiled in, so it costs nothing;
+* the plain-Python reference loop (the same code, ``compiled=False``) on 256^2: the ratio;
+* MCS/s on the default-sized foam (24 x 14 hexagonal bubbles of 100 pixels, LB of 20).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from potts.lattice import Lattice  # noqa: E402
+from potts.model import PottsModel, PottsParameters  # noqa: E402
+from potts.state import PottsState  # noqa: E402
+from potts.sweep import Sweep  # noqa: E402
+from potts.terms import AreaConstraint, BoundaryEnergy, CentreOfMassDrive  # noqa: E402
+from tests.potts.foams import hexagonal_foam, merge_bubbles  # noqa: E402
+
+BRICK = 10  # bubble side [pixel]: 100-pixel bubbles
+
+
+def brick_foam(size: int) -> np.ndarray:
+    """size x size labels of 10 x 10 bricks, alternate rows shifted by half a brick."""
+    per_row = size // BRICK
+    yy, xx = np.mgrid[0:size, 0:size]
+    row = yy // BRICK
+    column = ((xx + (row % 2) * (BRICK // 2)) // BRICK) % per_row
+    return (row * per_row + column).astype(np.int32)
+
+
+def machine() -> str:
+    model = platform.processor() or "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
+
+
+def attempt_rate(labels, names, attempts, connectivity=True, compiled=True, seed=1):
+    """Copy attempts per second for the listed terms (seconds measured after a warm-up)."""
+    lattice = Lattice(*labels.shape, 4)
+    state = PottsState.from_labels(labels, lattice)
+    target = state.area.astype(float)
+    available = {
+        "boundary": lambda: BoundaryEnergy(lattice, 1.0),
+        "area": lambda: AreaConstraint(target, 1.0),
+        "drive": lambda: CentreOfMassDrive(target, 0.05, lattice.nx),
+    }
+    terms = [available[name]() for name in names]
+    sweep = Sweep(lattice, terms, 1.0, connectivity=connectivity, compiled=compiled)
+    rng = np.random.default_rng(seed)
+    sweep.run(state, rng, 1e9, max_attempts=min(attempts, 20_000))  # compile / warm caches
+    start = time.perf_counter()
+    done, accepted = sweep.run(state, rng, 1e9, max_attempts=attempts)
+    elapsed = time.perf_counter() - start
+    return done / elapsed, accepted / done, state.n_boundary / lattice.n_sites
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="skip the 4096^2 lattice")
+    args = parser.parse_args()
+    print(f"machine: {machine()}")
+    print(f"python {platform.python_version()}, numpy {np.__version__}")
+    full = ("boundary", "area", "drive")
+    sizes = [(256, 20_000_000), (1024, 20_000_000)]
+    if not args.quick:
+        sizes.append((4096, 10_000_000))
+    print("\norder 4, boundary + area + drive, connectivity on, T = 1")
+    print(f"{'lattice':>10} {'attempts/s':>12} {'accepted':>9} {'B/N':>6} {'ns/attempt':>11}")
+    rates = {}
+    for size, attempts in sizes:
+        rate, accepted, fraction = attempt_rate(brick_foam(size), full, attempts)
+        rates[size] = rate
+        print(f"{size:>5}^2    {rate:12.3e} {accepted:9.2%} {fraction:6.2f} {1e9 / rate:11.1f}")
+    print("\nwhat is not listed costs nothing (256^2, same foam)")
+    labels = brick_foam(256)
+    variants = [
+        ("boundary + area + drive + connectivity", full, True),
+        ("without drive", ("boundary", "area"), True),
+        ("without area", ("boundary", "drive"), True),
+        ("without connectivity", full, False),
+        ("boundary only, no connectivity", ("boundary",), False),
+    ]
+    for title, names, connectivity in variants:
+        rate, accepted, _ = attempt_rate(labels, names, 20_000_000, connectivity)
+        print(f"  {title:<40} {rate:10.3e} attempts/s  (accepted {accepted:.2%})")
+    reference, _, _ = attempt_rate(labels, full, 30_000, compiled=False)
+    print(f"\nplain-Python reference loop, 256^2: {reference:.3e} attempts/s")
+    print(f"compiled / reference: {rates[256] / reference:.0f}x")
+    foam = hexagonal_foam(24, 14, 100)
+    ny, nx = foam.shape
+    foam = merge_bubbles(foam, (0.3 * nx, 0.5 * ny), 20)
+    model = PottsModel(foam, PottsParameters(temperature=1.0, flow_velocity=0.04), seed=1)
+    model.run(20, sample_every=None)
+    start = time.perf_counter()
+    model.run(500, sample_every=10)
+    elapsed = time.perf_counter() - start
+    print(
+        f"\ndefault foam ({ny} x {nx} sites, {model.state.n_bubbles} bubbles, v0 = 0.04, "
+        f"samples every 10 MCS): {500 / elapsed:.0f} MCS/s"
+    )
+
+
+if __name__ == "__main__":
+    main()
