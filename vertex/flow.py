@@ -50,8 +50,75 @@ def walk_line(mesh: Mesh, x_line: float) -> np.ndarray:
     if not np.any(crosses):
         raise LineError(f"no edge crosses x = {x_line!r}")
     candidates = np.flatnonzero(crosses)
-    start = int(candidates[np.argmin(np.abs(local_x[candidates]))])
-    x, y = local_x[start], 0.0
+    order = candidates[np.argsort(np.abs(local_x[candidates]), kind="stable")]
+    # A disordered foam can hold a vertex whose three neighbours all lie below it; the walk then
+    # takes the least downward step to an unvisited vertex, and if it still fails it is retried
+    # from the next start vertex (the next closest to x_L).
+    failure = ""
+    for start in order[:20]:
+        loop, failure = _walk_from(mesh, int(start), local_x[start], vectors, heads)
+        if loop is not None:
+            return loop
+    # Strongly disordered foams can defeat the greedy walk from every start: then take the
+    # cheapest loop that wraps once in y (Dijkstra on the covering graph, cost = film length +
+    # distance from x_L), which is connected and closed by construction.
+    for band in (2.0, 4.0, np.inf):
+        loop = _cheapest_loop(mesh, int(order[0]), local_x, vectors, heads, band)
+        if loop is not None:
+            return loop
+    raise LineError(f"no line L near x = {x_line!r}: {failure}")
+
+
+def _cheapest_loop(
+    mesh: Mesh,
+    start: int,
+    local_x: np.ndarray,
+    vectors: np.ndarray,
+    heads: np.ndarray,
+    band: float,
+) -> np.ndarray | None:
+    import heapq
+
+    shift_y = np.empty(2 * mesh.n_edges, dtype=np.int64)
+    shift_y[0::2] = mesh.edge_shift[:, 1]
+    shift_y[1::2] = -mesh.edge_shift[:, 1]
+    lengths = np.hypot(vectors[:, 0], vectors[:, 1])
+    best = {(start, 0): 0.0}
+    parent: dict[tuple[int, int], tuple[int, int]] = {}
+    queue = [(0.0, start, 0)]
+    target = (start, 1)
+    while queue:
+        cost, vertex, image = heapq.heappop(queue)
+        if (vertex, image) == target:
+            break
+        if cost > best.get((vertex, image), np.inf) or abs(image) > 1:
+            continue
+        for h in mesh.vertex_half_edges[vertex]:
+            other = int(heads[h])
+            if abs(local_x[other]) > band:
+                continue
+            node = (other, image + int(shift_y[h]))
+            step = cost + lengths[h] + abs(local_x[other])
+            if step < best.get(node, np.inf):
+                best[node] = step
+                parent[node] = (vertex, image)
+                heapq.heappush(queue, (step, node[0], node[1]))
+    if target not in parent:
+        return None
+    path = []
+    node = target
+    while node != (start, 0):
+        path.append(node[0])
+        node = parent[node]
+    path.reverse()
+    return np.array([start] + path[:-1], dtype=np.int64)
+
+
+def _walk_from(
+    mesh: Mesh, start: int, x: float, vectors: np.ndarray, heads: np.ndarray
+) -> tuple[np.ndarray | None, str]:
+    box_y = mesh.box[1]
+    y = 0.0
     visited = {start: (0, 0.0)}
     path = [start]
     vertex = start
@@ -62,22 +129,22 @@ def walk_line(mesh: Mesh, x_line: float) -> np.ndarray:
             if dy > 0 and abs(x + dx) < best_dx:
                 best, best_dx = int(h), abs(x + dx)
         if best < 0:
-            raise LineError(f"vertex {vertex} has no neighbour with larger y")
+            fresh = [int(h) for h in mesh.vertex_half_edges[vertex] if heads[h] not in visited]
+            if not fresh:
+                return None, f"vertex {vertex} has no neighbour with larger y"
+            best = max(fresh, key=lambda h: vectors[h, 1])
         x += vectors[best, 0]
         y += vectors[best, 1]
         vertex = int(heads[best])
         if vertex in visited:
             index, y_then = visited[vertex]
-            loop = np.array(path[index:], dtype=np.int64)
             wraps = (y - y_then) / box_y
             if abs(wraps - 1.0) > 1e-6:
-                raise LineError(
-                    f"the walk near x = {x_line!r} closed after {wraps:.3f} box heights"
-                )
-            return loop
+                return None, f"the walk closed after {wraps:.3f} box heights"
+            return np.array(path[index:], dtype=np.int64), ""
         visited[vertex] = (len(path), y)
         path.append(vertex)
-    raise LineError(f"the walk near x = {x_line!r} did not close")
+    return None, "the walk did not close"
 
 
 def line_mean_x(mesh: Mesh, line_vertices: np.ndarray) -> float:

@@ -12,12 +12,12 @@ from vertex import (
     VertexModel,
     relax,
 )
-from vertex.flow import line_mean_x, periodic_offset
+from vertex.flow import line_mean_x, periodic_offset, walk_line
 from vertex.geometry import face_first_half_edges, half_edge_vectors
 from vertex.integrate import repair_after_t1
 from vertex.topology import apply_t1
 
-from .conftest import honeycomb
+from .conftest import honeycomb, perturbed
 
 TERMS = (LineTension(1.0), GasPressure(100.0))
 T1 = T1Settings(0.05, 1.5, "one")
@@ -78,3 +78,22 @@ def test_line_through_the_large_bubble_is_detected_and_moved_to_the_far_side():
     assert abs(gap) > radius + 0.5
     _assert_closed_line(model.mesh, model.state.line_vertices)
     assert any("because the LB reached it" in note for note in result.notes)
+
+
+def test_line_in_a_strongly_disordered_foam_is_a_closed_loop():
+    # Vertices displaced by up to 0.2 (a third of a film): the greedy walk meets vertices whose
+    # neighbours all lie below; walk_line must still return a connected loop wrapping once in y,
+    # from the greedy walk or from its cheapest-loop fallback, which is also checked directly.
+    from vertex.flow import _cheapest_loop
+
+    mesh = perturbed(honeycomb(40, 26), 0.2, seed=7)
+    for x_line in (5.0, 20.0, 51.0):
+        _assert_closed_line(mesh, walk_line(mesh, x_line))
+    vectors = half_edge_vectors(mesh)
+    heads = mesh.half_edge_tail() ^ 0
+    heads[0::2], heads[1::2] = mesh.edge_vertices[:, 1], mesh.edge_vertices[:, 0]
+    local_x = (mesh.positions[:, 0] - 20.0 + 0.5 * mesh.box[0]) % mesh.box[0] - 0.5 * mesh.box[0]
+    start = int(np.argmin(np.abs(local_x)))
+    loop = _cheapest_loop(mesh, start, local_x, vectors, heads, 2.0)
+    _assert_closed_line(mesh, loop)
+    assert np.all(np.abs(local_x[loop]) <= 2.0)
