@@ -159,9 +159,12 @@ def _captions(comparison: Comparison) -> dict[str, str]:
 
 
 def _size_agreement(models: dict[str, Any]) -> str:
-    fits = {name: models[name].size_fit for name in MODEL_ORDER if name in models}
-    if len(fits) < 2 or any(fit is None for fit in fits.values()):
-        return "Size exponents of the two models: not available: a model lacks a size fit."
+    for name in MODEL_ORDER:
+        if name not in models:
+            return f"Size exponents of the two models: not available: {name} was not run."
+        if models[name].size_fit is None:
+            return f"Size exponents of the two models: not available: {name} has no size fit."
+    fits = {name: models[name].size_fit for name in MODEL_ORDER}
     vertex, potts = fits["vertex"], fits["potts"]
     spread = (vertex.exponent_stderr**2 + potts.exponent_stderr**2) ** 0.5
     return (
@@ -226,7 +229,7 @@ def write_report(comparison: Comparison, out_dir: Path) -> Path:
     if absent:
         body.append(
             html.paragraph(
-                f"not available: {', '.join(absent)} was not run in this comparison.",
+                f"not available: not run in this comparison: {', '.join(absent)}.",
                 css_class="missing",
             )
         )
@@ -266,5 +269,6 @@ def write_report(comparison: Comparison, out_dir: Path) -> Path:
     ]
     body.append(html.paragraph("Files beside this page: " + ", ".join(written + ["index.html"])))
     index = out_dir / "index.html"
-    index.write_text(html.page("foamflow comparison: vertex and Potts models", body))
+    page = html.page("foamflow comparison: vertex and Potts models", body)
+    index.write_text(page, encoding="utf-8")  # the page declares utf-8 (±, σ)
     return index

@@ -29,6 +29,7 @@ __all__ = [
     "Unavailable",
     "Drawn",
     "MODEL_COLOURS",
+    "NO_FIT",
     "new_figure",
     "png_base64",
     "foams_figure",
@@ -39,6 +40,8 @@ __all__ = [
 ]
 
 MODEL_COLOURS = {"vertex": "#1f4e9c", "potts": "#c0392b"}
+NO_FIT = "fewer than 3 migrating points above threshold, or the fit did not converge"
+"""Why compare.experiments leaves a fit at None."""
 
 
 class Unavailable(Exception):
@@ -108,7 +111,9 @@ def _examples(models: Mapping[str, Any], notes: list[str], need_flow: bool) -> l
 
 
 def _none_left(notes: list[str]) -> Unavailable:
-    return Unavailable("; ".join(notes) if notes else "no model in the comparison")
+    # the page prints "not available: " once, before the reasons
+    reasons = [note.replace(": not available: ", ": ") for note in notes]
+    return Unavailable("; ".join(reasons) if reasons else "no model in the comparison")
 
 
 def foams_figure(models: Mapping[str, Any]) -> Drawn:
@@ -251,6 +256,11 @@ def reduced_figure(models: Mapping[str, Any], size_ratio: float) -> Drawn:
                 label=f"{name} (runs)",
             )
             drawn_points += len(points)
+        plug = curve[~curve["migrating"].astype(bool) & (curve["x"] < 1.0)]
+        if len(plug):
+            # runs above the bracketed threshold that did not migrate: shown, not fitted
+            ax.plot(plug["x"], plug["y"], "o", mfc="white", color=colour, label=f"{name} (plug)")
+            notes.append(f"{name}: {len(plug)} run(s) above v_th classified plug (open circles)")
         for law, fit, style in (
             ("anal_approx", result.fit_approx, "-"),
             ("anal_exact", result.fit_exact, "-."),
@@ -262,7 +272,7 @@ def reduced_figure(models: Mapping[str, Any], size_ratio: float) -> Drawn:
             y = fit.prefactor * np.asarray(fit.reduced_law(np.clip(x * ratio, 0.0, None)))
             ax.plot(x, y, style, color=colour, label=f"{name}: {law} x {fit.prefactor:.3g}")
         if result.fit_approx is None:
-            notes.append(f"{name}: anal_approx fit not available: fewer than 3 migrating points")
+            notes.append(f"{name}: anal_approx fit not available: {NO_FIT}")
     if drawn_points == 0:
         raise _none_left(notes)
     for law, done in fitted.items():

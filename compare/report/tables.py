@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from .figures import Unavailable, fit_threshold_ratio, predicted_exponents
+from .figures import NO_FIT, Unavailable, fit_threshold_ratio
+from .series import predicted_exponents
 
 __all__ = [
     "Table",
@@ -91,7 +92,7 @@ def fits_table(models: Mapping[str, Any]) -> Table:
         for law, fit in laws:
             paper = number(PAPER_PREFACTORS[law], 2)
             if fit is None:
-                missing = "not available: no fit (fewer than 3 migrating points or no convergence)"
+                missing = f"not available: {NO_FIT}"
                 rows.append([name, law, missing, "n/a", "n/a", "n/a", paper])
                 continue
             rows.append(

@@ -12,6 +12,7 @@ import io
 import json
 import math
 import struct
+import warnings
 from dataclasses import replace
 from html.parser import HTMLParser
 from types import SimpleNamespace
@@ -255,7 +256,7 @@ class _Page(HTMLParser):
 
 def _parse(index) -> _Page:
     parser = _Page()
-    parser.feed(index.read_text())
+    parser.feed(index.read_text(encoding="utf-8"))
     return parser
 
 
@@ -268,7 +269,11 @@ def _decode_png(src: str) -> bytes:
 @pytest.fixture(scope="module")
 def full_report(comparison, tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    return out, _parse(write_report(comparison, out))
+    with warnings.catch_warnings():
+        # a figure or table that fails is replaced by "not available" with a warning: here, fail
+        warnings.simplefilter("error")
+        index = write_report(comparison, out)
+    return out, _parse(index)
 
 
 # --------------------------------------------------------------------------- tests
@@ -356,6 +361,8 @@ def _missing_case(comparison, case: str) -> Comparison:
         for name, model in models.items():
             models[name] = replace(model, sizes=model.sizes.iloc[:1], size_fit=None, fit_exact=None)
         models["potts"] = replace(models["potts"], fit_approx=None)
+    elif case == "no models":
+        models = {}
     elif case == "no example runs":
         models = {name: replace(model, example=None) for name, model in models.items()}
     return replace(comparison, models=models)
@@ -375,10 +382,13 @@ def _missing_case(comparison, case: str) -> Comparison:
             ],
         ),
         ("no example runs", ["no example run"]),
+        ("no models", ["vertex was not run", "no model in the comparison"]),
     ],
 )
 def test_missing_pieces_say_not_available(comparison, tmp_path, case, reasons):
-    page = _parse(write_report(_missing_case(comparison, case), tmp_path))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # missing pieces are expected, failures are not
+        page = _parse(write_report(_missing_case(comparison, case), tmp_path))
     text = " ".join(page.text)
     assert "not available" in text
     for reason in reasons:
