@@ -1,15 +1,69 @@
-"""Scene section ``[potts]``: the lattice model's knobs (owned by the Potts adapter)."""
+"""Scene section ``[potts]``: the lattice model's knobs (owned by the Potts adapter).
+
+Energies and T are in units of the boundary energy J, lengths in pixels, time in MCS; the flow
+velocity ``effects.flow.velocity`` is v0 in pixels per MCS for this model.
+"""
 
 from __future__ import annotations
 
 from .spec import Key
 
 POTTS = {
-    "pixels_per_bubble": Key("int", 100, low=1, doc="lattice sites per small bubble"),
-    "temperature": Key("float", 0.5, low=0.0, doc="Metropolis temperature T [J]"),
-    "neighbour_order": Key("int", 4, low=1, high=6, doc="boundary-energy stencil order (4 = 20 sites)"),
-    "drive": Key("str", "periodic", choices=("periodic", "channel"), doc="how the flux is driven"),
-    "boundary_energy": Key("float", 1.0, low=0.0, low_open=True, doc="J per unlike neighbour pair"),
-    "area_stiffness": Key("float", 1.0, low=0.0, low_open=True, doc="lambda of lambda (a - A)^2"),
+    "pixels_per_bubble": Key(
+        "int",
+        100,
+        low=16,
+        units="pixel",
+        doc="lattice sites per small bubble; >= 16 so a bubble is wider than the order-4 stencil",
+    ),
+    "temperature": Key(
+        "float",
+        1.0,
+        low=0.0,
+        units="J",
+        doc="Metropolis temperature T; at order 4 the foam is frozen at T = 0.5, flows at 1",
+    ),
+    "neighbour_order": Key(
+        "int", 4, low=1, high=6, doc="boundary-energy stencil order (4 = 20 sites)"
+    ),
+    "drive": Key(
+        "str",
+        "periodic",
+        choices=("periodic", "channel"),
+        doc="periodic: centre-of-mass force steered to v0; channel: not built yet",
+    ),
+    "boundary_energy": Key(
+        "float", 1.0, low=0.0, low_open=True, units="J", doc="J per unlike neighbour pair"
+    ),
+    "area_stiffness": Key(
+        "float", 1.0, low=0.0, low_open=True, units="J/pixel^2", doc="lambda of lambda (a - A)^2"
+    ),
     "connectivity": Key("bool", True, doc="forbid copies that split a bubble"),
+    "sampling": Key(
+        "str",
+        "boundary",
+        choices=("boundary", "random"),
+        doc="copy targets from the boundary set (fast) or from all sites (textbook, same chain)",
+    ),
+    "feedback_time": Key(
+        "float", 50.0, low=0.0, low_open=True, units="MCS", doc="response time of the flux feedback"
+    ),
+    "mobility_estimate": Key(
+        "float",
+        0.3,
+        low=0.0,
+        low_open=True,
+        units="pixel/MCS per J/pixel^3",
+        doc="guess of v/f that sets the feedback gains (0.25-0.5 at order 4, T = 1)",
+    ),
+    "contact_to_gain": Key(
+        "int",
+        3,
+        low=1,
+        units="site pairs",
+        doc="contact two bubbles need to become neighbours (lost at zero): T1 detection",
+    ),
+    "relax_mcs": Key(
+        "int", 500, low=0, units="MCS", doc="relaxation without drive when run.relax is true"
+    ),
 }
