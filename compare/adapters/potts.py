@@ -1,0 +1,201 @@
+"""Potts-model adapter: scene + FoamNetwork -> rasterised, relaxed, driven PottsModel -> ModelRun.
+
+Units: pixels, MCS, pixels/MCS, pressure in J/pixel (P = -2 lambda (a - A)). Effects map to terms:
+``effects.tension`` -> boundary energy J = ``potts.boundary_energy``; ``effects.pressure`` -> area
+constraint lambda = ``potts.area_stiffness`` (the CPM's compressibility); ``effects.flow`` -> the
+centre-of-mass drive steered so that the small bubbles move at v0 = ``effects.flow.velocity``
+pixels/MCS. ``effects.friction`` and ``effects.t1`` have no CPM counterpart (Metropolis dynamics
+is the friction, neighbour changes happen by themselves) and are noted. A Potts "T1 event" is a
+neighbour pair lost or gained (a T1 makes one of each), detected with hysteresis
+(``potts.contact_to_gain``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from potts import PottsModel, PottsParameters
+
+from ..foam.network import FoamNetwork
+from ..foam.raster import rasterise
+from ..result import T1_COLUMNS, ModelRun, empty_t1_table
+from ..scene import Scene, SceneError
+
+__all__ = ["run_potts", "draw_labels"]
+
+TRAJECTORY_KEYS = {
+    "lb_pressure": "lb_pressure",
+    "mean_pressure": "mean_pressure",
+    "pressure_std": "pressure_std",
+    "driving_force": "driving_force",
+    "boundary_energy": "boundary_energy",
+    "area_std": "area_std",
+    "lb_area": "lb_area",
+}
+
+
+def _parameters(scene: Scene, target_area: np.ndarray, large_bubble: int | None, flow: bool):
+    return PottsParameters(
+        neighbour_order=scene["potts.neighbour_order"],
+        temperature=scene["potts.temperature"],
+        boundary_energy=scene["potts.boundary_energy"] if scene.has("effects.tension") else None,
+        area_stiffness=scene["potts.area_stiffness"] if scene.has("effects.pressure") else None,
+        target_area=target_area,
+        flow_velocity=scene["effects.flow.velocity"] if flow else None,
+        feedback_time=scene["potts.feedback_time"],
+        mobility_estimate=scene["potts.mobility_estimate"],
+        connectivity=scene["potts.connectivity"],
+        sampling=scene["potts.sampling"],
+        large_bubble=large_bubble,
+        contact_to_gain=scene["potts.contact_to_gain"],
+    )
+
+
+def run_potts(
+    scene: Scene,
+    network: FoamNetwork,
+    progress: Callable[[float, float], None] | None = None,
+) -> ModelRun:
+    """Rasterise ``network``, relax (when ``run.relax``) and run the Potts model.
+
+    Parameters
+    ----------
+    scene : Scene
+        ``run.duration`` and ``run.transient`` in MCS (``compare.api`` converts flow lengths).
+    network : FoamNetwork
+        Lengths in sqrt(foam.bubble_area); rasterised at ``potts.pixels_per_bubble``.
+    progress : callable, optional
+        ``progress(elapsed_mcs, duration_mcs)``.
+
+    Returns
+    -------
+    ModelRun
+        Trajectory in pixels and MCS (time 0 = start of the flow), neighbour changes as T1 rows.
+    """
+    if scene["potts.drive"] == "channel":
+        raise SceneError(
+            "potts.drive = 'channel' is not allowed yet: expected 'periodic' (the channel mode "
+            "with inlet nucleation is not built)"
+        )
+    labels, meta = rasterise(network, scene["potts.pixels_per_bubble"])
+    pixels = float(meta["pixels_per_bubble"])
+    target_area = network.target_area * pixels
+    large_bubble = int(network.large_bubble) if network.large_bubble >= 0 else None
+    notes = [f"lattice {meta['shape'][0]} x {meta['shape'][1]}, {pixels:.2f} pixels per bubble"]
+    for effect in ("effects.friction", "effects.t1"):
+        if scene.has(effect):
+            notes.append(f"{effect} has no Potts counterpart: Metropolis dynamics stands for it")
+    rng = np.random.default_rng(scene["foam.seed"])
+    extra: dict[str, Any] = {"lattice_shape": meta["shape"], "pixels_per_bubble": pixels}
+    if scene["run.relax"] and scene["potts.relax_mcs"] > 0:
+        relaxing = PottsModel(labels, _parameters(scene, target_area, large_bubble, False), rng)
+        relaxing.run(scene["potts.relax_mcs"], sample_every=None)
+        labels = relaxing.state.labels
+        extra["relax_mcs"] = scene["potts.relax_mcs"]
+    has_flow = scene.has("effects.flow")
+    model = PottsModel(labels, _parameters(scene, target_area, large_bubble, has_flow), rng)
+    duration = max(1, round(scene["run.duration"]))
+    sample_every = max(1, round(duration / scene["run.samples"]))
+
+    def report(sample: dict[str, Any]) -> None:
+        if progress is not None:
+            progress(sample["time"] - start_time, duration)
+
+    start_time = model.state.time
+    first = model.sample()
+    samples = [first, *model.run(duration, sample_every, report)]
+    trajectory = _trajectory(samples, start_time, model)
+    events = _t1_table(model, start_time)
+    forces = trajectory["driving_force"].to_numpy()
+    extra.update(
+        temperature=scene["potts.temperature"],
+        neighbour_order=scene["potts.neighbour_order"],
+        terms=[term.name for term in model.terms],
+        mean_driving_force=float(np.mean(forces)) if has_flow else 0.0,
+        large_bubble_label=large_bubble,
+    )
+    state = model.state
+    return ModelRun(
+        model="potts",
+        trajectory=trajectory,
+        t1_events=events,
+        flow_velocity=scene["effects.flow.velocity"] if has_flow else 0.0,
+        units={"length": "pixel", "time": "MCS", "velocity": "pixel/MCS", "pressure": "J/pixel"},
+        length_scale=float(np.sqrt(pixels)),
+        steps=duration,
+        notes=notes,
+        summary_extra=extra,
+        draw=lambda ax: draw_labels(ax, state.labels, large_bubble),
+        state=model.checkpoint(),
+    )
+
+
+def _trajectory(samples: list[dict], start_time: float, model: PottsModel) -> pd.DataFrame:
+    rows = []
+    has_lb = model.large_bubble is not None
+    for sample in samples:
+        row = {
+            "time": sample["time"] - start_time,
+            "lb_x": sample.get("lb_x", np.nan),
+            "lb_y": sample.get("lb_y", np.nan),
+            "mean_foam_vx": sample["mean_foam_vx"],
+            "mean_foam_vy": sample["mean_foam_vy"],
+            "lb_sides": sample.get("lb_sides", 0),
+            "t1_total": sample["neighbour_changes_total"],
+            "t1_lb": sample.get("neighbour_changes_lb", 0),
+        }
+        for column, key in TRAJECTORY_KEYS.items():
+            if key in sample:
+                row[column] = sample[key]
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    # Counts since the start of the flow (the relaxation's changes are not part of the run).
+    for column in ("t1_total", "t1_lb"):
+        table[column] -= table[column].iloc[0]
+    if not has_lb:
+        table["lb_sides"] = 0
+    return table
+
+
+def _t1_table(model: PottsModel, start_time: float) -> pd.DataFrame:
+    rows = []
+    lb = model.large_bubble
+    for change in model.neighbour_changes:
+        if change.time <= start_time:
+            continue
+        pair = (change.bubble_a, change.bubble_b)
+        lost = (-1, -1) if change.gained else pair
+        gained = pair if change.gained else (-1, -1)
+        rows.append(
+            {
+                "time": change.time - start_time,
+                "edge": -1,
+                "bubble_a": lost[0],
+                "bubble_b": lost[1],
+                "bubble_c": gained[0],
+                "bubble_d": gained[1],
+                "involves_lb": lb is not None and lb in pair,
+            }
+        )
+    if not rows:
+        return empty_t1_table()
+    return pd.DataFrame(rows)[list(T1_COLUMNS)]
+
+
+def draw_labels(ax: Any, labels: np.ndarray, large_bubble: int | None) -> None:
+    """Draw the lattice, one pastel colour per bubble, the LB in red, films dark."""
+    rng = np.random.default_rng(0)
+    colours = 0.55 + 0.45 * rng.random((int(labels.max()) + 1, 3))
+    image = colours[labels]
+    if large_bubble is not None:
+        image[labels == large_bubble] = (0.85, 0.2, 0.2)
+    films = (labels != np.roll(labels, 1, axis=0)) | (labels != np.roll(labels, 1, axis=1))
+    image[films] *= 0.35
+    ax.imshow(image, origin="lower", interpolation="nearest")
+    ax.set_xlabel("x [pixel]")
+    ax.set_ylabel("y [pixel]")
+    ax.set_title("Potts lattice (large bubble in red)")

@@ -1,0 +1,77 @@
+"""The compare adapter of the Potts model: a scene in, a ModelRun with the contract columns out."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from compare.adapters.potts import run_potts
+from compare.foam.build import build_foam
+from compare.result import REQUIRED_TRAJECTORY, T1_COLUMNS
+from compare.scene import SceneError, load_scene
+
+QUICK = [
+    "run.duration=300",
+    "run.transient=50",
+    "run.samples=30",
+    "run.duration_unit='model_time'",
+    "potts.temperature=1.0",
+    "potts.relax_mcs=200",
+]
+
+
+def test_quick_scene_runs_with_the_contract_columns():
+    scene = load_scene("quick", QUICK)
+    network = build_foam(scene)
+    run = run_potts(scene, network)
+    assert set(REQUIRED_TRAJECTORY) <= set(run.trajectory.columns)
+    assert list(run.t1_events.columns) == list(T1_COLUMNS)
+    assert run.steps == 300 and run.trajectory["time"].iloc[-1] == pytest.approx(300, abs=0.01)
+    state = run.state["state"]
+    assert state.area.sum() == state.labels.size  # periodic: area conserved exactly
+    # The inflated LB grew to its target (7 bubbles) during the relaxation, within 5 %.
+    pixels = run.summary_extra["pixels_per_bubble"]
+    lb_area = run.trajectory["lb_area"].iloc[-1]
+    assert lb_area == pytest.approx(7 * pixels, rel=0.05)
+    # The feedback imposes v0 = effects.flow.velocity pixels/MCS on the small bubbles.
+    mean_x_velocity = run.trajectory["mean_foam_vx"].iloc[1:].mean()
+    assert mean_x_velocity == pytest.approx(scene["effects.flow.velocity"], rel=0.1)
+
+
+def test_channel_drive_is_refused_with_the_key_named():
+    scene = load_scene("quick", [*QUICK, "potts.drive='channel'"])
+    with pytest.raises(SceneError, match="potts.drive"):
+        run_potts(scene, build_foam(scene))
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ("potts.neighbour_order=7", "potts.neighbour_order"),
+        ("potts.temperature=-1", "potts.temperature"),
+        ("potts.pixels_per_bubble=9", "potts.pixels_per_bubble"),
+    ],
+)
+def test_bad_input_exits_2_naming_the_key_and_leaves_nothing(tmp_path, override, key):
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "compare", "run", "quick", "--model", "potts", "--quiet"]
+    done = subprocess.run(
+        [*command, "--set", override, "--out", str(out)], capture_output=True, text=True
+    )
+    assert done.returncode == 2
+    assert key in done.stderr
+    assert not out.exists()
+
+
+def test_neighbour_changes_are_t1_rows_with_the_lb_flag():
+    scene = load_scene("quick", [*QUICK, "effects.flow.velocity=0.15"])
+    run = run_potts(scene, build_foam(scene))
+    events = run.t1_events
+    assert len(events) == run.trajectory["t1_total"].iloc[-1] > 0
+    lb = run.summary_extra["large_bubble_label"]
+    pairs = (
+        np.where(events["bubble_a"] >= 0, events["bubble_a"], events["bubble_c"]),
+        np.where(events["bubble_b"] >= 0, events["bubble_b"], events["bubble_d"]),
+    )
+    assert np.array_equal(events["involves_lb"], (pairs[0] == lb) | (pairs[1] == lb))
