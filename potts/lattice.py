@@ -102,6 +102,11 @@ class Lattice:
         for name, value in (("ny", self.ny), ("nx", self.nx)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 8:
                 raise ValueError(f"{name} = {value!r} is not allowed: expected an int >= 8")
+        if self.ny * self.nx >= 2**31:
+            raise ValueError(
+                f"ny * nx = {self.ny * self.nx} is not allowed: expected < 2**31 sites "
+                "(site indices are 32-bit)"
+            )
         object.__setattr__(self, "stencil", neighbour_stencil(self.neighbour_order))
         object.__setattr__(self, "wrap_y", np.arange(-3, self.ny + 3, dtype=np.int64) % self.ny)
         object.__setattr__(self, "wrap_x", np.arange(-3, self.nx + 3, dtype=np.int64) % self.nx)

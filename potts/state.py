@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -36,11 +38,11 @@ class PottsState:
         nearest to the bubble's current centroid ``sum_x / area``; the centroid is the reference
         image, so it moves with the bubble and never drifts away from it. Valid while a bubble
         spans less than half the box in each direction.
-    unlike_count : ndarray of int32, shape (ny, nx)
+    unlike_count : ndarray of int8, shape (ny, nx)
         Neighbours among the 8 nearest (the copy neighbourhood) with another label.
-    boundary_sites : ndarray of int64, shape (ny * nx,)
+    boundary_sites : ndarray of int32, shape (ny * nx,)
         Flat indices of the sites with ``unlike_count > 0`` in ``boundary_sites[:n_boundary]``.
-    position_in_set : ndarray of int64, shape (ny * nx,)
+    position_in_set : ndarray of int32, shape (ny * nx,)
         Index of each site in ``boundary_sites``, -1 if absent: O(1) insert and remove.
     n_boundary : int
         Number of boundary sites B.
@@ -115,13 +117,14 @@ class PottsState:
         for dy, dx in lattice.stencil:
             unlike = labels != np.roll(labels, (-dy, -dx), axis=(0, 1))
             perimeter += np.bincount(labels[unlike], minlength=n_bubbles)
-        unlike_count = np.zeros((ny, nx), dtype=np.int32)
+        unlike_count = np.zeros((ny, nx), dtype=np.int8)
         for dy, dx in RING:
             unlike_count += labels != np.roll(labels, (-dy, -dx), axis=(0, 1))
         members = np.flatnonzero(unlike_count.ravel() > 0)
-        boundary_sites = np.full(ny * nx, -1, dtype=np.int64)
+        # 32-bit site indices and 8-bit counts: less memory traffic on large lattices.
+        boundary_sites = np.full(ny * nx, -1, dtype=np.int32)
         boundary_sites[: members.size] = members
-        position_in_set = np.full(ny * nx, -1, dtype=np.int64)
+        position_in_set = np.full(ny * nx, -1, dtype=np.int32)
         position_in_set[members] = np.arange(members.size)
         return cls(
             labels=labels,
@@ -146,21 +149,32 @@ class PottsState:
 
     def copy(self) -> PottsState:
         """A deep copy (arrays copied, RNG state dict copied)."""
-        arrays = {
-            name: getattr(self, name).copy()
-            for name in (
-                "labels",
-                "area",
-                "perimeter",
-                "sum_x",
-                "sum_y",
-                "unlike_count",
-                "boundary_sites",
-                "position_in_set",
-            )
-        }
+        arrays = {name: getattr(self, name).copy() for name in _ARRAYS}
         rng_state = None if self.rng_state is None else _deep_copy_dict(self.rng_state)
         return PottsState(**arrays, n_boundary=self.n_boundary, time=self.time, rng_state=rng_state)
+
+    def save(self, path: str | Path) -> None:
+        """Write the state (arrays, time, RNG state) to one ``.npz`` file."""
+        arrays = {name: getattr(self, name) for name in _ARRAYS}
+        np.savez(
+            path,
+            **arrays,
+            n_boundary=self.n_boundary,
+            time=self.time,
+            rng_state=json.dumps(self.rng_state),
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> PottsState:
+        """Read a state written by :meth:`save`; restore a Generator with ``rng_state``."""
+        with np.load(path) as data:
+            arrays = {name: data[name] for name in _ARRAYS}
+            return cls(
+                **arrays,
+                n_boundary=int(data["n_boundary"]),
+                time=float(data["time"]),
+                rng_state=json.loads(str(data["rng_state"])),
+            )
 
     def consistency_errors(self, lattice: Lattice) -> list[str]:
         """Names of the caches that differ from a rebuild from ``labels`` (empty when all agree).
@@ -183,6 +197,18 @@ class PottsState:
         if not np.array_equal(inverse, np.arange(self.n_boundary)):
             errors.append("position_in_set")
         return errors
+
+
+_ARRAYS = (
+    "labels",
+    "area",
+    "perimeter",
+    "sum_x",
+    "sum_y",
+    "unlike_count",
+    "boundary_sites",
+    "position_in_set",
+)
 
 
 def _circular_mean(coordinate: np.ndarray, labels: np.ndarray, period: int, n: int) -> np.ndarray:

@@ -202,3 +202,20 @@ def test_checkpoint_resumes_bit_identically(random_foam):
     assert np.array_equal(labels_first, model.state.labels)
     assert [s["driving_force"] for s in first] == [s["driving_force"] for s in second]
     assert first[-1]["driving_force"] != first[0]["driving_force"]  # the feedback was active
+
+
+def test_saved_state_resumes_bit_identically(random_foam, tmp_path):
+    lattice = Lattice(*random_foam.shape, 4)
+    state = PottsState.from_labels(random_foam, lattice)
+    sweep = Sweep(lattice, _all_terms(lattice, state), 1.5)
+    rng = np.random.default_rng(21)
+    sweep.run(state, rng, 5.0)
+    state.rng_state = rng.bit_generator.state
+    state.save(tmp_path / "state.npz")
+    sweep.run(state, rng, 5.0)
+    loaded = PottsState.load(tmp_path / "state.npz")
+    resumed = np.random.default_rng()
+    resumed.bit_generator.state = loaded.rng_state
+    sweep.run(loaded, resumed, 5.0)
+    assert np.array_equal(loaded.labels, state.labels) and loaded.time == state.time
+    assert loaded.consistency_errors(lattice) == []
