@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, NullFormatter
 
 from .. import theory
 from .series import lb_t1_times, lb_velocity, predicted_exponents, relative_trajectory
@@ -344,18 +345,27 @@ def size_figure(models: Mapping[str, Any]) -> Drawn:
             label=f"{name} fit: {fit.exponent:.2f} +- {fit.exponent_stderr:.2f}",
         )
     line = np.geomspace(low, high, 50)
-    styles = ["--", ":", (0, (5, 1, 1, 1)), (0, (1, 3)), "-."]
-    for (label, exponent), style in zip(predicted_exponents().items(), styles, strict=True):
+    # L_geo = d dashed, L_geo = D dotted; alpha = 2/3 dark, 0.5 light; experiment dash-dot green
+    styles = [("--", "0.25"), (":", "0.25"), ("--", "0.6"), (":", "0.6"), ("-.", "#2e8b57")]
+    for (label, exponent), (style, colour) in zip(
+        predicted_exponents().items(), styles, strict=True
+    ):
         ax.plot(
             line,
             (line / high) ** exponent,
             linestyle=style,
-            color="0.4",
-            linewidth=0.9,
+            color=colour,
+            linewidth=1.1,
             label=f"{label}: {exponent:.2f}",
         )
     ax.set_xscale("log")
     ax.set_yscale("log")
+    # a log axis over less than a decade: plain numbers, ticks at the scanned sizes
+    ax.set_xticks(sorted({float(r) for _, _, s in scans for r in s["size_ratio"]}))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:.3g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+    ax.yaxis.set_minor_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
     ax.set_xlabel("D/d")
     ax.set_ylabel("v_th / v_th(largest LB)")
     ax.legend(loc="best", fontsize=7)
