@@ -163,8 +163,7 @@ class PottsModel:
             small[self.large_bubble] = False
         self.small_bubbles = np.flatnonzero(small)
         self.feedback = _Feedback(
-            start_position=self._mean_small_x(),
-            base_force=self.parameters.drive_force or 0.0,
+            start_position=self._mean_small_x(), base_force=self._initial_force()
         )
         self.neighbour_changes: list[NeighbourChange] = []
         self._neighbours = self._initial_neighbours()
@@ -205,8 +204,19 @@ class PottsModel:
         if p.area_stiffness is not None:
             terms.append(AreaConstraint(self.target_area, p.area_stiffness))
         if p.flow_velocity is not None or p.drive_force is not None:
-            terms.append(CentreOfMassDrive(self.target_area, p.drive_force or 0.0, self.lattice.nx))
+            terms.append(
+                CentreOfMassDrive(self.target_area, self._initial_force(), self.lattice.nx)
+            )
         return tuple(terms)
+
+    def _initial_force(self) -> float:
+        """f at the start: the fixed force, or the feed-forward guess v0 / mobility_estimate."""
+        p = self.parameters
+        if p.drive_force is not None:
+            return p.drive_force
+        if p.flow_velocity is not None:
+            return p.flow_velocity / p.mobility_estimate
+        return 0.0
 
     def term(self, name: str) -> HamiltonianTerm | None:
         """The active term called ``name`` ("boundary", "area", "drive"), or None."""
@@ -291,6 +301,27 @@ class PottsModel:
                 self._neighbours.add(pair)
                 self.neighbour_changes.append(NeighbourChange(now, *pair, gained=True))
 
+    def confirmed_changes(self, flicker_time: float = 200.0) -> list[NeighbourChange]:
+        """Neighbour changes without the reverted ones.
+
+        At T ~ 1 a short film can vanish and re-form between the same two bubbles (a T1 and its
+        reverse, seen at rest too: loss then regain within ~100 MCS). A loss and a gain of the
+        same pair less than ``flicker_time`` MCS apart are dropped together; what remains are
+        the changes that stuck.
+        """
+        keep = [True] * len(self.neighbour_changes)
+        last: dict[tuple[int, int], int] = {}
+        for index, change in enumerate(self.neighbour_changes):
+            pair = (change.bubble_a, change.bubble_b)
+            before = last.pop(pair, None)
+            if before is not None:
+                previous = self.neighbour_changes[before]
+                if previous.gained != change.gained and change.time - previous.time <= flicker_time:
+                    keep[before] = keep[index] = False
+                    continue
+            last[pair] = index
+        return [c for c, kept in zip(self.neighbour_changes, keep, strict=True) if kept]
+
     def neighbours_of(self, label: int) -> list[int]:
         """Current neighbours of a bubble (with the hysteresis of ``contact_to_gain``)."""
         return sorted({b if a == label else a for a, b in self._neighbours if label in (a, b)})
@@ -311,6 +342,9 @@ class PottsModel:
         """Measure the observables now (names as in the vertex model, lengths in pixels).
 
         Velocities are displacements since the previous sample divided by the elapsed MCS.
+        Neighbour changes are detected here, by comparing contacts with the previous sample:
+        a pair lost and regained between two samples is not seen, so sample often enough
+        (every 10 MCS resolves the T1s of the tests' foams).
         """
         self._update_neighbours()
         state = self.state

@@ -7,7 +7,8 @@ centre-of-mass drive steered so that the small bubbles move at v0 = ``effects.fl
 pixels/MCS. ``effects.friction`` and ``effects.t1`` have no CPM counterpart (Metropolis dynamics
 is the friction, neighbour changes happen by themselves) and are noted. A Potts "T1 event" is a
 neighbour pair lost or gained (a T1 makes one of each), detected with hysteresis
-(``potts.contact_to_gain``).
+(``potts.contact_to_gain``); a loss and regain of the same pair within ``potts.flicker_time`` MCS
+is a reverted film flicker (seen at rest too) and is not reported.
 """
 
 from __future__ import annotations
@@ -108,8 +109,8 @@ def run_potts(
     start_time = model.state.time
     first = model.sample()
     samples = [first, *model.run(duration, sample_every, report)]
-    trajectory = _trajectory(samples, start_time, model)
-    events = _t1_table(model, start_time)
+    events = _t1_table(model, start_time, scene["potts.flicker_time"])
+    trajectory = _trajectory(samples, start_time, model, events)
     forces = trajectory["driving_force"].to_numpy()
     extra.update(
         temperature=scene["potts.temperature"],
@@ -134,7 +135,9 @@ def run_potts(
     )
 
 
-def _trajectory(samples: list[dict], start_time: float, model: PottsModel) -> pd.DataFrame:
+def _trajectory(
+    samples: list[dict], start_time: float, model: PottsModel, events: pd.DataFrame
+) -> pd.DataFrame:
     rows = []
     has_lb = model.large_bubble is not None
     for sample in samples:
@@ -145,26 +148,26 @@ def _trajectory(samples: list[dict], start_time: float, model: PottsModel) -> pd
             "mean_foam_vx": sample["mean_foam_vx"],
             "mean_foam_vy": sample["mean_foam_vy"],
             "lb_sides": sample.get("lb_sides", 0),
-            "t1_total": sample["neighbour_changes_total"],
-            "t1_lb": sample.get("neighbour_changes_lb", 0),
         }
         for column, key in TRAJECTORY_KEYS.items():
             if key in sample:
                 row[column] = sample[key]
         rows.append(row)
     table = pd.DataFrame(rows)
-    # Counts since the start of the flow (the relaxation's changes are not part of the run).
-    for column in ("t1_total", "t1_lb"):
-        table[column] -= table[column].iloc[0]
+    # Cumulative counts of the confirmed changes since the start of the flow.
+    times = np.sort(events["time"].to_numpy(float))
+    lb_times = np.sort(events.loc[events["involves_lb"].astype(bool), "time"].to_numpy(float))
+    table["t1_total"] = np.searchsorted(times, table["time"].to_numpy(), side="right")
+    table["t1_lb"] = np.searchsorted(lb_times, table["time"].to_numpy(), side="right")
     if not has_lb:
         table["lb_sides"] = 0
     return table
 
 
-def _t1_table(model: PottsModel, start_time: float) -> pd.DataFrame:
+def _t1_table(model: PottsModel, start_time: float, flicker_time: float) -> pd.DataFrame:
     rows = []
     lb = model.large_bubble
-    for change in model.neighbour_changes:
+    for change in model.confirmed_changes(flicker_time):
         if change.time <= start_time:
             continue
         pair = (change.bubble_a, change.bubble_b)

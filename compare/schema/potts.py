@@ -63,6 +63,13 @@ POTTS = {
         units="site pairs",
         doc="contact two bubbles need to become neighbours (lost at zero): T1 detection",
     ),
+    "flicker_time": Key(
+        "float",
+        200.0,
+        low=0.0,
+        units="MCS",
+        doc="a pair lost and regained within this time is a reverted flicker, not a T1",
+    ),
     "relax_mcs": Key(
         "int", 500, low=0, units="MCS", doc="relaxation without drive when run.relax is true"
     ),

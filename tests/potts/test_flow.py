@@ -47,14 +47,18 @@ def _relative_motion(v0):
     samples = [model.sample(), *model.run(window, sample_every=10)]
     relative = np.array([s["lb_x"] - s["mean_foam_x"] for s in samples])
     time = np.array([s["time"] for s in samples])
-    changes = np.array([s["neighbour_changes_lb"] for s in samples])
     blocks = np.array_split(np.arange(len(samples)), 10)
     velocity = np.array(
         [(relative[b[-1]] - relative[b[0]]) / (time[b[-1]] - time[b[0]]) for b in blocks]
     )
-    blocks_with_changes = sum(changes[b[-1]] > changes[b[0]] for b in blocks)
+    # Reverted film flickers (also seen at rest) are not neighbour changes: confirmed ones only.
+    changes = np.array([c.time for c in model.confirmed_changes() if 0 in (c.bubble_a, c.bubble_b)])
+    changes = changes[changes > time[0]]
+    blocks_with_changes = sum(
+        np.any((changes > time[b[0]]) & (changes <= time[b[-1]])) for b in blocks
+    )
     foam_velocity = (samples[-1]["mean_foam_x"] - samples[0]["mean_foam_x"]) / window
-    return velocity, int(changes[-1] - changes[0]), blocks_with_changes, foam_velocity
+    return velocity, changes.size, blocks_with_changes, foam_velocity
 
 
 @pytest.mark.validate

@@ -219,3 +219,18 @@ def test_saved_state_resumes_bit_identically(random_foam, tmp_path):
     sweep.run(loaded, resumed, 5.0)
     assert np.array_equal(loaded.labels, state.labels) and loaded.time == state.time
     assert loaded.consistency_errors(lattice) == []
+
+
+def test_reverted_flickers_are_not_confirmed_changes(random_foam):
+    from potts.model import NeighbourChange
+
+    model = PottsModel(random_foam, PottsParameters(), seed=0)
+    model.neighbour_changes = [
+        NeighbourChange(10.0, 1, 2, gained=False),
+        NeighbourChange(60.0, 1, 2, gained=True),  # regained 50 MCS later: a flicker
+        NeighbourChange(70.0, 3, 4, gained=False),
+        NeighbourChange(75.0, 5, 6, gained=True),
+        NeighbourChange(400.0, 3, 4, gained=True),  # regained 330 MCS later: two real changes
+    ]
+    kept = [(c.time, c.bubble_a) for c in model.confirmed_changes(flicker_time=200.0)]
+    assert kept == [(70.0, 3), (75.0, 5), (400.0, 3)]
