@@ -227,13 +227,14 @@ COMMANDS = {
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``foam`` console command; returns the exit status."""
     from .scene import SceneError
-    from .sweep import SweepConfigError
+    from .sweep import SweepConfigError, SweepError
     from .threshold import ThresholdNotBracketedError
 
     args = build_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except ThresholdNotBracketedError as error:
+    except (ThresholdNotBracketedError, SweepError) as error:
+        # A run that failed is not bad input: status 1, and the finished runs stay cached.
         print(f"foam: error: {error}", file=sys.stderr)
         return 1
     except (SceneError, OutputExists, SweepConfigError) as error:
