@@ -212,13 +212,19 @@ def metropolis_sweep(
     connectivity,
     params,
 ):
+    """Copy attempts until ``time >= end_time`` or ``max_attempts``; arrays updated in place.
+
+    ``params`` holds one parameter tuple (or None) per slot of ``SLOTS``; ``connectivity`` is
+    True or None; ``boundary_sampling`` is a bool. Returns ``(n_boundary, time, attempts,
+    accepted)``.
+    """
     ny, nx = labels.shape
     n_sites = ny * nx
     attempts = 0
     accepted = 0
     while time < end_time and attempts < max_attempts:
         # One uniform draw picks both the target (integer part) and the source among the
-        # 8 nearest (the next 3 bits of the fraction: >= 26 bits remain below 2^27 sites).
+        # 8 nearest (the next 3 bits of the fraction: with N < 2^31, >= 22 bits remain).
         if boundary_sampling:
             if n_boundary == 0:
                 break
@@ -250,6 +256,8 @@ def metropolis_sweep(
             x,
             old,
             new,
+            # One argument per slot of SLOTS (numba cannot inline an overload called
+            # with *args).
             params[0],
             params[1],
             params[2],

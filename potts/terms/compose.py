@@ -13,7 +13,8 @@ pickles with a per-process id (every run recompiled, the cache grew); and a plai
 composition with ``if slot is not None`` branches is not inlined (``inline="always"`` defeats the
 pruning), which halved the attempt rate.
 
-To add a term: add its name to ``SLOTS`` and its kernel to ``_KERNELS``.
+To add a term: add its name to ``SLOTS``, its kernel to ``_KERNELS``, one argument here and one
+``params[k]`` where ``metropolis_sweep`` calls this function.
 """
 
 from __future__ import annotations
