@@ -94,7 +94,10 @@ class _Example:
 
 
 def _examples(models: Mapping[str, Any], notes: list[str], need_flow: bool) -> list[_Example]:
-    """The models' example runs that can be drawn; the others become notes."""
+    """The models' example runs that can be drawn; the others become notes.
+
+    ``need_flow``: the figure divides by v0 and sqrt(A) and needs a time series.
+    """
     found = []
     for name, result in models.items():
         run = getattr(result, "example", None)
@@ -106,6 +109,9 @@ def _examples(models: Mapping[str, Any], notes: list[str], need_flow: bool) -> l
         length = float(getattr(model_run, "length_scale", math.nan))
         if need_flow and not (v0 > 0 and length > 0):
             notes.append(f"{name}: not available: example run has v0 = {v0!r}, sqrt(A) = {length}")
+            continue
+        if need_flow and len(run.trajectory) < 2:
+            notes.append(f"{name}: not available: fewer than two trajectory samples")
             continue
         found.append(_Example(name, run, v0, length))
     return found
@@ -177,12 +183,7 @@ def trajectory_figure(models: Mapping[str, Any]) -> Drawn:
 def velocity_time_figure(models: Mapping[str, Any]) -> Drawn:
     """v_LB / v0 against time in flow lengths, one panel per model, LB T1s marked (Fig vdet)."""
     notes: list[str] = []
-    examples = []
-    for example in _examples(models, notes, need_flow=True):
-        if len(example.run.trajectory) < 2:
-            notes.append(f"{example.model}: not available: fewer than two trajectory samples")
-        else:
-            examples.append(example)
+    examples = _examples(models, notes, need_flow=True)
     if not examples:
         raise _none_left(notes)
     figure = new_figure(9.0, 2.8 * len(examples))

@@ -365,6 +365,10 @@ def _missing_case(comparison, case: str) -> Comparison:
         models = {}
     elif case == "no example runs":
         models = {name: replace(model, example=None) for name, model in models.items()}
+    elif case == "one-sample potts trajectory":
+        run = models["potts"].example
+        short = SimpleNamespace(**{**vars(run), "trajectory": run.trajectory.iloc[:1]})
+        models["potts"] = replace(models["potts"], example=short)
     return replace(comparison, models=models)
 
 
@@ -383,6 +387,7 @@ def _missing_case(comparison, case: str) -> Comparison:
         ),
         ("no example runs", ["no example run"]),
         ("no models", ["vertex was not run", "no model in the comparison"]),
+        ("one-sample potts trajectory", ["potts: not available: fewer than two trajectory"]),
     ],
 )
 def test_missing_pieces_say_not_available(comparison, tmp_path, case, reasons):
