@@ -82,6 +82,15 @@ def thresholds_table(models: Mapping[str, Any]) -> Table:
     return Table(columns, rows)
 
 
+RESIDUAL_CRITERION = 0.2
+"""Issue 4, acceptance 4: residuals of the anal_approx fit below 20 % of the mean."""
+
+
+def _residual(fraction: float) -> str:
+    verdict = "<" if fraction < RESIDUAL_CRITERION else ">="
+    return f"{100.0 * fraction:.3g} % ({verdict} {100 * RESIDUAL_CRITERION:g} %)"
+
+
 def fits_table(models: Mapping[str, Any]) -> Table:
     """Fits of the velocity curve to eq anal_approx (both models) and eq anal_exact (vertex)."""
     rows = []
@@ -101,7 +110,7 @@ def fits_table(models: Mapping[str, Any]) -> Table:
                     law,
                     plus_minus(fit.v_threshold, fit.v_threshold_stderr),
                     plus_minus(fit.prefactor, fit.prefactor_stderr),
-                    f"{100.0 * fit.max_residual_fraction:.3g} %",
+                    _residual(fit.max_residual_fraction),
                     number(fit.reduced_chi2),
                     paper,
                 ]
@@ -133,8 +142,11 @@ def exponents_table(models: Mapping[str, Any]) -> Table:
         span = f"{number(sizes['size_ratio'].min())} to {number(sizes['size_ratio'].max())}"
         cells = [name, f"{count} ({span})", plus_minus(fit.exponent, fit.exponent_stderr)]
         for predicted in predictions.values():
-            sigmas = (fit.exponent - predicted) / fit.exponent_stderr
-            cells.append(f"{number(predicted)} ({sigmas:+.1f} σ)")
+            if fit.exponent_stderr > 0:
+                sigmas = (fit.exponent - predicted) / fit.exponent_stderr
+                cells.append(f"{number(predicted)} ({sigmas:+.1f} σ)")
+            else:
+                cells.append(f"{number(predicted)} (exponent error 0)")
         rows.append(cells)
     columns = ["model", "LB sizes (D/d)", "exponent"] + [f"{label}" for label in predictions]
     return Table(columns, rows)

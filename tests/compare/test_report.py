@@ -306,6 +306,29 @@ def test_every_table_has_rows_and_no_empty_cell(full_report):
     assert len(page.tables["tab-cost"]) == 3  # two models and the total
 
 
+def test_tables_hold_the_synthetic_numbers(full_report, comparison):
+    _, page = full_report
+
+    def leading(cell: str) -> float:
+        return float(cell.split()[0])
+
+    for row, name in zip(page.tables["tab-thresholds"], PREFACTORS, strict=True):
+        assert row[0] == name
+        v_th = comparison.models[name].threshold.v_threshold
+        assert leading(row[1]) == pytest.approx(v_th, rel=1e-3)
+        assert row[4] == UNITS[name]["velocity"]
+    approx = {row[0]: row for row in page.tables["tab-fits"] if row[1] == "anal_approx"}
+    for name, prefactor in PREFACTORS.items():
+        # the prefactor the synthetic curve was made with, recovered through 3 % noise
+        assert leading(approx[name][3]) == pytest.approx(prefactor, abs=0.01)
+        assert approx[name][4].endswith("(< 20 %)")
+        assert approx[name][6] == "0.2"
+    exponents = {row[0]: row for row in page.tables["tab-exponents"]}
+    for name, exponent in SIZE_EXPONENTS.items():
+        assert leading(exponents[name][2]) == pytest.approx(exponent, abs=0.15)
+    assert page.tables["tab-cost"][-1][:2] == ["total", "80"]
+
+
 def test_page_is_self_contained(full_report):
     _, page = full_report
     assert "script" not in page.tags and "link" not in page.tags
