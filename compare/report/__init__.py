@@ -39,6 +39,7 @@ from .tables import (
     exponents_table,
     fits_table,
     number,
+    size_agreement_sentence,
     thresholds_table,
 )
 
@@ -151,27 +152,12 @@ def _captions(comparison: Comparison) -> dict[str, str]:
         "fig-size": (
             "Threshold against LB size D/d, log-log. Each model's thresholds are normalised by "
             "its own value at the largest LB, so that both share one axis (their velocity units "
-            "differ); error bars: the bisection bracket. Solid: fitted power laws. Grey: "
-            "slopes of eq vth for L_geo = d and L_geo = D with alpha = 2/3 (vertex friction) and "
-            "0.5, and the experimental -3.7, all through 1 at the largest LB."
+            "differ); error bars: the bisection bracket. Solid: fitted power laws. Through 1 at "
+            "the largest LB, the slopes of eq vth: dashed L_geo = d, dotted L_geo = D, dark "
+            "alpha = 2/3 (vertex friction), light alpha = 0.5; green dash-dot: the experimental "
+            "-3.7."
         ),
     }
-
-
-def _size_agreement(models: dict[str, Any]) -> str:
-    for name in MODEL_ORDER:
-        if name not in models:
-            return f"Size exponents of the two models: not available: {name} was not run."
-        if models[name].size_fit is None:
-            return f"Size exponents of the two models: not available: {name} has no size fit."
-    fits = {name: models[name].size_fit for name in MODEL_ORDER}
-    vertex, potts = fits["vertex"], fits["potts"]
-    spread = (vertex.exponent_stderr**2 + potts.exponent_stderr**2) ** 0.5
-    return (
-        f"Size exponents: vertex {vertex.exponent:.2f} ± {vertex.exponent_stderr:.2f}, Potts "
-        f"{potts.exponent:.2f} ± {potts.exponent_stderr:.2f}; difference "
-        f"{abs(vertex.exponent - potts.exponent) / spread:.1f} σ."
-    )
 
 
 def _write_data(comparison: Comparison, out_dir: Path) -> list[str]:
@@ -236,7 +222,7 @@ def write_report(comparison: Comparison, out_dir: Path) -> Path:
     body.append("<h2>Agreement</h2>")
     body.append(
         html.paragraph(
-            agreement_sentences(models) + " " + _size_agreement(models),
+            agreement_sentences(models) + " " + size_agreement_sentence(models),
             identifier="agreement",
             css_class="agreement",
         )

@@ -27,6 +27,8 @@ __all__ = [
     "fits_table",
     "exponents_table",
     "cost_table",
+    "agreement_sentences",
+    "size_agreement_sentence",
 ]
 
 PAPER_PREFACTORS = {"anal_approx": 0.2, "anal_exact": 0.25}
@@ -254,3 +256,21 @@ def agreement_sentences(models: Mapping[str, Any]) -> str:
         f"threshold): {found.within_vertex_law} of {found.points} "
         f"({share * found.within_vertex_law:.0f} %)."
     )
+
+
+def size_agreement_sentence(models: Mapping[str, Any]) -> str:
+    """The fitted size exponents of the two models and their distance in sigmas."""
+    for name in ("vertex", "potts"):
+        if name not in models:
+            return f"Size exponents of the two models: not available: {name} was not run."
+        if models[name].size_fit is None:
+            return f"Size exponents of the two models: not available: {name} has no size fit."
+    vertex, potts = models["vertex"].size_fit, models["potts"].size_fit
+    spread = math.hypot(vertex.exponent_stderr, potts.exponent_stderr)
+    text = (
+        f"Size exponents: vertex {plus_minus(vertex.exponent, vertex.exponent_stderr)}, Potts "
+        f"{plus_minus(potts.exponent, potts.exponent_stderr)}"
+    )
+    if spread > 0:
+        text += f"; difference {abs(vertex.exponent - potts.exponent) / spread:.1f} σ"
+    return text + "."
