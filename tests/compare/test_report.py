@@ -214,6 +214,8 @@ class _Page(HTMLParser):
         self.links: list[str] = []
         self.tags: set[str] = set()
         self.text: list[str] = []
+        self.paragraphs: dict[str, str] = {}
+        self._paragraph: str | None = None
         self._figure = self._table = None
         self._row: list[str] | None = None
         self._cell: list[str] | None = None
@@ -222,6 +224,9 @@ class _Page(HTMLParser):
         attrs = dict(attrs)
         self.tags.add(tag)
         self.links += [attrs[key] for key in ("src", "href") if key in attrs]
+        if tag == "p" and attrs.get("id"):
+            self._paragraph = attrs["id"]
+            self.paragraphs[self._paragraph] = ""
         if tag == "figure":
             self._figure = attrs.get("id")
             self.figures[self._figure] = []
@@ -236,6 +241,8 @@ class _Page(HTMLParser):
             self._cell = []
 
     def handle_endtag(self, tag):
+        if tag == "p":
+            self._paragraph = None
         if tag == "figure":
             self._figure = None
         elif tag == "table":
@@ -250,6 +257,8 @@ class _Page(HTMLParser):
 
     def handle_data(self, data):
         self.text.append(data)
+        if self._paragraph is not None:
+            self.paragraphs[self._paragraph] += data
         if self._cell is not None:
             self._cell.append(data)
 
@@ -339,13 +348,14 @@ def test_page_is_self_contained(full_report):
 
 def test_agreement_states_the_prefactor_ratio(full_report, comparison):
     _, page = full_report
-    text = " ".join(page.text)
+    text = page.paragraphs["agreement"]
     vertex = comparison.models["vertex"].fit_approx
     potts = comparison.models["potts"].fit_approx
     # the synthetic laws were 0.19 / 0.22 = 0.86; the fits on noisy data give their own ratio
     ratio = potts.prefactor / vertex.prefactor
     assert abs(ratio - 0.19 / 0.22) < 0.05
     assert f"ratio Potts / vertex = {ratio:.2f}" in text
+    assert "within 2 σ of the vertex law" in text
 
 
 def test_agreement_counts_points_within_two_sigma(comparison):
