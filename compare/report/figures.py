@@ -234,7 +234,7 @@ def reduced_figure(models: Mapping[str, Any], size_ratio: float) -> Drawn:
     notes: list[str] = []
     figure = new_figure(8.0, 5.0)
     ax = figure.subplots()
-    x = np.linspace(1e-3, 0.999, 400)
+    x = np.linspace(1e-3, 1.05, 500)  # to the axis end: a fitted v_th below the bracket ends > 1
     drawn_points = 0
     fitted = {"anal_approx": False, "anal_exact": False}
     for name, result in models.items():
