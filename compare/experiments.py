@@ -98,6 +98,10 @@ def _evidence(summary: dict[str, Any]) -> RunEvidence:
     )
 
 
+def _seconds(runs: tuple[RunEvidence, ...] | list[RunEvidence]) -> float:
+    return sum(float(r.details.get("wall_seconds") or 0.0) for r in runs)
+
+
 def classify(
     scene: Scene, model: str, velocities: list[float], options: SweepOptions
 ) -> list[RunEvidence]:
@@ -145,6 +149,7 @@ def velocity_curve(
             "stderr": [e.stderr for e in evidence],
             "migrating": [e.migrating for e in evidence],
             "t1_lb_in_window": [e.details["t1_lb_in_window"] for e in evidence],
+            "wall_seconds": [e.details["wall_seconds"] for e in evidence],
         }
     )
 
@@ -166,6 +171,7 @@ def size_scan(
                 "bracket_high": result.bracket[1],
                 "log_sigma": result.log_sigma,
                 "runs": len(result.runs),
+                "cpu_seconds": _seconds(result.runs),
             }
         )
     table = pd.DataFrame(rows)
@@ -198,7 +204,10 @@ class ModelComparison:
         A :class:`compare.api.RunResult` of one migrating run (figures of the trajectory).
     n_runs : int
     cpu_seconds : float
-        Sum of the runs' wall times (the work done, whatever the parallelism).
+        Sum of the runs' wall times (the work done, whatever the parallelism); cached runs count
+        with the time they took when they were computed.
+    wall_seconds : float
+        Time this model's protocols took here.
     """
 
     model: str
@@ -212,6 +221,7 @@ class ModelComparison:
     example: Any
     n_runs: int
     cpu_seconds: float
+    wall_seconds: float = 0.0
 
     def threshold_json(self) -> dict[str, Any]:
         """The content of ``threshold.json``."""
@@ -249,6 +259,7 @@ def compare_model(scene: Scene, model: str, options: SweepOptions) -> ModelCompa
     """Threshold, velocity curve, fits and size scan of one model on ``scene``."""
     from . import api
 
+    start = time.perf_counter()
     threshold = model_threshold(scene, model, options)
     ratio = size_ratio(scene)
     velocities = [threshold.bracket[1] * f for f in scene["compare.velocity_factors"]]
@@ -267,7 +278,12 @@ def compare_model(scene: Scene, model: str, options: SweepOptions) -> ModelCompa
     example_v0 = velocities[len(velocities) // 2]
     example = api.run(_at_velocity(scene, example_v0), model)
     runs = len(threshold.runs) + len(curve) + int(sizes["runs"].sum()) + 1
-    seconds = sum(float(r.details.get("wall_seconds") or 0.0) for r in threshold.runs)
+    seconds = (
+        _seconds(threshold.runs)
+        + float(curve["wall_seconds"].fillna(0.0).sum())
+        + float(sizes["cpu_seconds"].sum())
+        + float(example.summary["wall_seconds"])
+    )
     return ModelComparison(
         model=model,
         units=example.summary["units"],
@@ -279,7 +295,8 @@ def compare_model(scene: Scene, model: str, options: SweepOptions) -> ModelCompa
         size_fit=size_fit,
         example=example,
         n_runs=runs,
-        cpu_seconds=seconds + float(example.summary["wall_seconds"]),
+        cpu_seconds=seconds,
+        wall_seconds=time.perf_counter() - start,
     )
 
 
