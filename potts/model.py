@@ -100,12 +100,18 @@ class PottsParameters:
 
 @dataclass
 class NeighbourChange:
-    """A neighbour pair gained or lost (the CPM's T1 half-events)."""
+    """A neighbour pair gained or lost (the CPM's T1 half-events).
+
+    ``x, y`` [pixel] locate it: the midpoint of the two centroids (nearest images), wrapped
+    into the box; NaN when not known.
+    """
 
     time: float
     bubble_a: int
     bubble_b: int
     gained: bool
+    x: float = float("nan")
+    y: float = float("nan")
 
 
 @dataclass
@@ -295,11 +301,21 @@ class PottsModel:
         now = self.state.time
         for pair in sorted(self._neighbours - contacts.keys()):
             self._neighbours.discard(pair)
-            self.neighbour_changes.append(NeighbourChange(now, *pair, gained=False))
+            self.neighbour_changes.append(NeighbourChange(now, *pair, False, *self._midpoint(pair)))
         for pair, count in sorted(contacts.items()):
             if count >= threshold and pair not in self._neighbours:
                 self._neighbours.add(pair)
-                self.neighbour_changes.append(NeighbourChange(now, *pair, gained=True))
+                self.neighbour_changes.append(
+                    NeighbourChange(now, *pair, True, *self._midpoint(pair))
+                )
+
+    def _midpoint(self, pair: tuple[int, int]) -> tuple[float, float]:
+        centroids = self.state.centroids()
+        box = np.array([self.lattice.nx, self.lattice.ny], dtype=float)
+        first, second = centroids[pair[0]], centroids[pair[1]]
+        second = second - box * np.round((second - first) / box)
+        middle = ((first + second) / 2) % box
+        return float(middle[0]), float(middle[1])
 
     def confirmed_changes(self, flicker_time: float = 200.0) -> list[NeighbourChange]:
         """Neighbour changes without the reverted ones.
@@ -400,6 +416,7 @@ class PottsModel:
             "feedback": _Feedback(**vars(self.feedback)),
             "drive_force": drive.amplitude if drive is not None else None,
             "neighbours": set(self._neighbours),
+            "neighbour_changes": list(self.neighbour_changes),
             "last_sample": dict(self._last_sample) if self._last_sample else None,
         }
 
@@ -412,4 +429,5 @@ class PottsModel:
         if drive is not None:
             drive.amplitude = checkpoint["drive_force"]
         self._neighbours = set(checkpoint["neighbours"])
+        self.neighbour_changes = list(checkpoint["neighbour_changes"])
         self._last_sample = checkpoint["last_sample"]

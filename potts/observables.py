@@ -83,3 +83,79 @@ def aspect_ratio(state: PottsState, label: int) -> float:
     points = bubble_sites(state, label)
     eigenvalues = np.linalg.eigvalsh(np.cov(points.T))
     return float(np.sqrt(eigenvalues[-1] / eigenvalues[0]))
+
+
+def pair_t1_events(
+    changes: list,
+    box: tuple[float, float],
+    max_time: float,
+    max_distance: float,
+) -> list[dict]:
+    """Group neighbour changes into T1 events: a lost pair (a, b) and a gained pair (c, d).
+
+    A T1 replaces the film between a and b by one between c and d, the two bubbles at its ends,
+    at the same place. A loss is paired with the gain nearest in time among those not yet
+    paired, at most ``max_time`` [MCS] apart, of four distinct bubbles, whose locations are at
+    most ``max_distance`` [pixel] apart (periodic). What stays unpaired is reported as a half
+    event with -1 for the missing pair (e.g. a film that shrank without a new one yet).
+
+    Parameters
+    ----------
+    changes : list of NeighbourChange
+        Time-ordered changes with locations.
+    box : (float, float)
+        ``(nx, ny)`` [pixel].
+
+    Returns
+    -------
+    list of dict
+        ``time`` (of the later half), ``bubble_a``..``bubble_d``, ``x``, ``y``; time-ordered.
+    """
+    box_array = np.asarray(box, dtype=float)
+    gains = [i for i, c in enumerate(changes) if c.gained]
+    used: set[int] = set()
+    events = []
+    for loss in changes:
+        if loss.gained:
+            continue
+        best, best_gap = None, np.inf
+        for index in gains:
+            gain = changes[index]
+            gap = abs(gain.time - loss.time)
+            if index in used or gap > max_time or gap >= best_gap:
+                continue
+            if {gain.bubble_a, gain.bubble_b} & {loss.bubble_a, loss.bubble_b}:
+                continue
+            delta = np.array([gain.x - loss.x, gain.y - loss.y])
+            delta -= box_array * np.round(delta / box_array)
+            if np.hypot(*delta) <= max_distance:
+                best, best_gap = index, gap
+        partner = changes[best] if best is not None else None
+        if best is not None:
+            used.add(best)
+        events.append(
+            {
+                "time": max(loss.time, partner.time) if partner else loss.time,
+                "bubble_a": loss.bubble_a,
+                "bubble_b": loss.bubble_b,
+                "bubble_c": partner.bubble_a if partner else -1,
+                "bubble_d": partner.bubble_b if partner else -1,
+                "x": loss.x,
+                "y": loss.y,
+            }
+        )
+    for index in gains:
+        if index not in used:
+            gain = changes[index]
+            events.append(
+                {
+                    "time": gain.time,
+                    "bubble_a": -1,
+                    "bubble_b": -1,
+                    "bubble_c": gain.bubble_a,
+                    "bubble_d": gain.bubble_b,
+                    "x": gain.x,
+                    "y": gain.y,
+                }
+            )
+    return sorted(events, key=lambda event: event["time"])

@@ -8,7 +8,9 @@ pixels/MCS. ``effects.friction`` and ``effects.t1`` have no CPM counterpart (Met
 is the friction, neighbour changes happen by themselves) and are noted. A Potts "T1 event" is a
 neighbour pair lost or gained (a T1 makes one of each), detected with hysteresis
 (``potts.contact_to_gain``); a loss and regain of the same pair within ``potts.flicker_time`` MCS
-is a reverted film flicker (seen at rest too) and is not reported.
+is a reverted film flicker (seen at rest too) and is not reported. A loss and a gain of four
+distinct bubbles close in time and place are one T1 row (a, b lose contact, c, d gain it); an
+unpaired change is a row with -1 for the missing pair. ``t1_total`` counts rows.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from potts import PottsModel, PottsParameters
+from potts.observables import pair_t1_events
 
 from ..foam.network import FoamNetwork
 from ..foam.raster import rasterise
@@ -27,6 +30,10 @@ from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene, SceneError
 
 __all__ = ["run_potts", "draw_labels"]
+
+# A loss and a gain form one T1 when at most this many MCS and small-bubble sizes apart.
+PAIRING_TIME = 50.0
+PAIRING_DISTANCE = 1.0
 
 TRAJECTORY_KEYS = {
     "lb_pressure": "lb_pressure",
@@ -165,28 +172,24 @@ def _trajectory(
 
 
 def _t1_table(model: PottsModel, start_time: float, flicker_time: float) -> pd.DataFrame:
-    rows = []
-    lb = model.large_bubble
-    for change in model.confirmed_changes(flicker_time):
-        if change.time <= start_time:
-            continue
-        pair = (change.bubble_a, change.bubble_b)
-        lost = (-1, -1) if change.gained else pair
-        gained = pair if change.gained else (-1, -1)
-        rows.append(
-            {
-                "time": change.time - start_time,
-                "edge": -1,
-                "bubble_a": lost[0],
-                "bubble_b": lost[1],
-                "bubble_c": gained[0],
-                "bubble_d": gained[1],
-                "involves_lb": lb is not None and lb in pair,
-            }
-        )
-    if not rows:
+    """Confirmed neighbour changes of the flow, paired into T1s (a, b lose; c, d gain)."""
+    changes = [c for c in model.confirmed_changes(flicker_time) if c.time > start_time]
+    size = float(np.sqrt(np.median(model.target_area)))
+    events = pair_t1_events(
+        changes,
+        (model.lattice.nx, model.lattice.ny),
+        max_time=PAIRING_TIME,
+        max_distance=PAIRING_DISTANCE * size,
+    )
+    if not events:
         return empty_t1_table()
-    return pd.DataFrame(rows)[list(T1_COLUMNS)]
+    table = pd.DataFrame(events)
+    table["time"] -= start_time
+    table["edge"] = -1
+    lb = model.large_bubble
+    bubbles = table[["bubble_a", "bubble_b", "bubble_c", "bubble_d"]].to_numpy()
+    table["involves_lb"] = (bubbles == lb).any(axis=1) if lb is not None else False
+    return table[list(T1_COLUMNS)]
 
 
 def draw_labels(ax: Any, labels: np.ndarray, large_bubble: int | None) -> None:

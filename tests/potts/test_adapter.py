@@ -64,14 +64,16 @@ def test_bad_input_exits_2_naming_the_key_and_leaves_nothing(tmp_path, override,
     assert not out.exists()
 
 
-def test_neighbour_changes_are_t1_rows_with_the_lb_flag():
-    scene = load_scene("quick", [*QUICK, "effects.flow.velocity=0.15"])
+def test_neighbour_changes_are_paired_into_t1_rows():
+    scene = load_scene("quick", [*QUICK, "effects.flow.velocity=0.15", "run.duration=1000"])
     run = run_potts(scene, build_foam(scene))
     events = run.t1_events
-    assert len(events) == run.trajectory["t1_total"].iloc[-1] > 0
+    assert len(events) == run.trajectory["t1_total"].iloc[-1] > 20
+    bubbles = events[["bubble_a", "bubble_b", "bubble_c", "bubble_d"]].to_numpy()
+    paired = (bubbles >= 0).all(axis=1)
+    # A T1 is one loss and one gain of four distinct bubbles: most changes pair up (74 of 90).
+    assert paired.mean() > 0.6
+    assert all(len(set(row)) == 4 for row in bubbles[paired])
     lb = run.summary_extra["large_bubble_label"]
-    pairs = (
-        np.where(events["bubble_a"] >= 0, events["bubble_a"], events["bubble_c"]),
-        np.where(events["bubble_b"] >= 0, events["bubble_b"], events["bubble_d"]),
-    )
-    assert np.array_equal(events["involves_lb"], (pairs[0] == lb) | (pairs[1] == lb))
+    assert np.array_equal(events["involves_lb"], (bubbles == lb).any(axis=1))
+    assert run.trajectory["t1_lb"].iloc[-1] == events["involves_lb"].sum() > 0

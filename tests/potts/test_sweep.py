@@ -234,3 +234,19 @@ def test_reverted_flickers_are_not_confirmed_changes(random_foam):
     ]
     kept = [(c.time, c.bubble_a) for c in model.confirmed_changes(flicker_time=200.0)]
     assert kept == [(70.0, 3), (75.0, 5), (400.0, 3)]
+
+
+def test_t1_pairing_joins_a_loss_and_a_nearby_gain():
+    from potts.model import NeighbourChange
+    from potts.observables import pair_t1_events
+
+    changes = [
+        NeighbourChange(100.0, 1, 2, False, 10.0, 10.0),
+        NeighbourChange(110.0, 3, 4, True, 12.0, 9.0),  # the T1 partner: near in time and place
+        NeighbourChange(115.0, 5, 6, True, 60.0, 40.0),  # far away: a half event
+        NeighbourChange(120.0, 7, 8, False, 99.0, 10.0),  # across the periodic x edge from...
+        NeighbourChange(125.0, 9, 10, True, 1.0, 11.0),  # ...this gain (distance 2.2)
+    ]
+    events = pair_t1_events(changes, (100, 50), max_time=50.0, max_distance=5.0)
+    rows = [(e["bubble_a"], e["bubble_b"], e["bubble_c"], e["bubble_d"]) for e in events]
+    assert rows == [(1, 2, 3, 4), (-1, -1, 5, 6), (7, 8, 9, 10)]
