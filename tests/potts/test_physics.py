@@ -25,7 +25,7 @@ def test_area_variance_is_temperature_over_two_lambda(temperature):
     """Acceptance 3: var(a) = T / (2 lambda) over a 4x range of T / lambda (area term alone).
 
     With the total area fixed, n Gaussian areas constrained to a fixed sum each have variance
-    (T / 2 lambda)(1 - 1/n); measured ratios 1.005, 0.999, 0.999 (block errors ~1 %).
+    (T / 2 lambda)(1 - 1/n); measured ratios 1.003, 0.990, 1.010 (statistical error ~1-2 %).
     """
     labels = hexagonal_foam(4, 4, 100)
     parameters = PottsParameters(temperature=temperature, boundary_energy=None, area_stiffness=1.0)
@@ -74,7 +74,7 @@ def test_relaxed_bubble_is_round_whatever_its_orientation(angle):
     """Acceptance 4a: an ellipse of axis ratio 1.6 relaxes to aspect ratio < 1.05.
 
     The aspect ratio is taken from the time-averaged second-moment tensor: at T = 2 single
-    snapshots of an R = 10 bubble fluctuate by 5-15 %. Measured: 1.03, 1.004, 1.013.
+    snapshots of an R = 10 bubble fluctuate by 5-15 %. Measured: 1.016, 1.012, 1.033.
     """
     model = _two_bubble_model(10, 64, angle=angle, aspect=1.6)
     start = np.linalg.eigvalsh(np.cov(bubble_sites(model.state, 1).T))
