@@ -10,8 +10,8 @@ What is measured
 * attempts/s of the compiled sweep at neighbour order 4 with the area constraint and the drive
   (and the boundary energy), T = 1, on brick-wall foams of 100-pixel bubbles (three-fold
   vertices like a hexagonal foam), after a warm-up MCS; fewer attempts on the big lattices;
-* the same lattice with one term (or the connectivity test) left out: what is not listed is not
-  compiled in, so it costs nothing;
+* the same lattice with the area and drive terms listed but inert (lambda ~ 0, f = 0: the same
+  dynamics) against not listed: what is not listed is not compiled in and costs nothing;
 * the plain-Python reference loop (the same code, ``compiled=False``) on 256^2: the ratio;
 * MCS/s on the default-sized foam (24 x 14 hexagonal bubbles of 100 pixels, LB of 20).
 """
@@ -60,15 +60,21 @@ def machine() -> str:
     return f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
-def attempt_rate(labels, names, attempts, connectivity=True, compiled=True, seed=1):
-    """Copy attempts per second for the listed terms (seconds measured after a warm-up)."""
+def attempt_rate(labels, names, attempts, connectivity=True, compiled=True, seed=1, inert=False):
+    """Copy attempts per second for the listed terms (seconds measured after a warm-up).
+
+    ``inert=True`` gives the area and drive terms negligible coefficients (lambda = 1e-12,
+    f = 0): they are computed but change dH by < 1e-9, so the dynamics is that of the run
+    without them (only zero-cost copies now draw an acceptance number, ~exp(-1e-12)) and the
+    time difference is their cost.
+    """
     lattice = Lattice(*labels.shape, 4)
     state = PottsState.from_labels(labels, lattice)
     target = state.area.astype(float)
     available = {
         "boundary": lambda: BoundaryEnergy(lattice, 1.0),
-        "area": lambda: AreaConstraint(target, 1.0),
-        "drive": lambda: CentreOfMassDrive(target, 0.05, lattice.nx),
+        "area": lambda: AreaConstraint(target, 1e-12 if inert else 1.0),
+        "drive": lambda: CentreOfMassDrive(target, 0.0 if inert else 0.05, lattice.nx),
     }
     terms = [available[name]() for name in names]
     sweep = Sweep(lattice, terms, 1.0, connectivity=connectivity, compiled=compiled)
@@ -97,18 +103,18 @@ def main() -> None:
         rate, accepted, fraction = attempt_rate(brick_foam(size), full, attempts)
         rates[size] = rate
         print(f"{size:>5}^2    {rate:12.3e} {accepted:9.2%} {fraction:6.2f} {1e9 / rate:11.1f}")
-    print("\nwhat is not listed costs nothing (256^2, same foam)")
+    print("\nwhat is not listed costs nothing (256^2; area and drive inert: same dynamics)")
     labels = brick_foam(256)
     variants = [
-        ("boundary + area + drive + connectivity", full, True),
-        ("without drive", ("boundary", "area"), True),
-        ("without area", ("boundary", "drive"), True),
-        ("without connectivity", full, False),
-        ("boundary only, no connectivity", ("boundary",), False),
+        ("boundary + inert area + inert drive", full, True),
+        ("boundary + inert area", ("boundary", "area"), True),
+        ("boundary + inert drive", ("boundary", "drive"), True),
+        ("boundary only", ("boundary",), True),
+        ("boundary only, connectivity off", ("boundary",), False),
     ]
     for title, names, connectivity in variants:
-        rate, accepted, _ = attempt_rate(labels, names, 20_000_000, connectivity)
-        print(f"  {title:<40} {rate:10.3e} attempts/s  (accepted {accepted:.2%})")
+        rate, accepted, _ = attempt_rate(labels, names, 20_000_000, connectivity, inert=True)
+        print(f"  {title:<40} {rate:10.3e} attempts/s  (accepted {accepted:.3%})")
     reference, _, _ = attempt_rate(labels, full, 30_000, compiled=False)
     print(f"\nplain-Python reference loop, 256^2: {reference:.3e} attempts/s")
     print(f"compiled / reference: {rates[256] / reference:.0f}x")
