@@ -2,12 +2,13 @@
 
 import numpy as np
 import pytest
+from numba import types
 
 from potts.lattice import RING, Lattice
 from potts.model import PottsModel, PottsParameters
 from potts.observables import component_count, max_component_count
 from potts.state import PottsState
-from potts.sweep import Sweep, keeps_bubbles_connected, plain_python
+from potts.sweep import Sweep, keeps_bubbles_connected, metropolis_sweep, plain_python
 from potts.terms import KERNEL_REQUESTS, AreaConstraint, BoundaryEnergy, CentreOfMassDrive
 
 
@@ -170,7 +171,14 @@ def test_local_connectivity_test_is_sufficient(random_foam):
 def test_only_listed_terms_are_built(random_foam):
     """Acceptance 9: a term the parameters do not list is never asked for its kernel."""
     before = KERNEL_REQUESTS.copy()
-    PottsModel(random_foam, PottsParameters(area_stiffness=None), seed=0)
+    model = PottsModel(random_foam, PottsParameters(area_stiffness=None), seed=0)
+    model.run(1, sample_every=None)
+    # The kernel that ran was specialised with the area slot typed None: compiled out.
+    slot_types = [signature[-1].types for signature in metropolis_sweep.signatures]
+    assert any(
+        isinstance(t[1], types.NoneType) and not isinstance(t[0], types.NoneType)
+        for t in slot_types
+    )
     assert KERNEL_REQUESTS["area"] == before["area"]
     assert KERNEL_REQUESTS["drive"] == before["drive"]
     assert KERNEL_REQUESTS["boundary"] == before["boundary"] + 1
