@@ -80,10 +80,15 @@ def attempt_rate(labels, names, attempts, connectivity=True, compiled=True, seed
     sweep = Sweep(lattice, terms, 1.0, connectivity=connectivity, compiled=compiled)
     rng = np.random.default_rng(seed)
     sweep.run(state, rng, 1e9, max_attempts=min(attempts, 20_000))  # compile / warm caches
-    start = time.perf_counter()
-    done, accepted = sweep.run(state, rng, 1e9, max_attempts=attempts)
-    elapsed = time.perf_counter() - start
-    return done / elapsed, accepted / done, state.n_boundary / lattice.n_sites
+    # Best of three chunks: the machine may be shared, and a slow chunk measures the others.
+    best, total, total_accepted = 0.0, 0, 0
+    for _ in range(3):
+        start = time.perf_counter()
+        done, accepted = sweep.run(state, rng, 1e9, max_attempts=attempts // 3)
+        best = max(best, done / (time.perf_counter() - start))
+        total += done
+        total_accepted += accepted
+    return best, total_accepted / total, state.n_boundary / lattice.n_sites
 
 
 def main() -> None:
