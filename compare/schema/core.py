@@ -142,7 +142,7 @@ COMPARE = {
     ),
     "potts_bracket": Key(
         "pair",
-        [0.01, 0.08],
+        [0.003, 0.03],
         units="pixel/MCS",
         doc="first guesses of v0 around the Potts threshold",
     ),
