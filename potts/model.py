@@ -14,11 +14,13 @@ from typing import Any
 
 import numpy as np
 
+from . import channel as channel_mode
+from .channel import ChannelParameters
 from .lattice import Lattice
 from .observables import contact_counts
 from .state import PottsState
 from .sweep import SAMPLING, Sweep
-from .terms import AreaConstraint, BoundaryEnergy, CentreOfMassDrive, HamiltonianTerm
+from .terms import AreaConstraint, BoundaryEnergy, CentreOfMassDrive, HamiltonianTerm, WallEnergy
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,9 @@ class PottsParameters:
         Edge-sharing site pairs two bubbles need to become neighbours; they stop being
         neighbours when the contact vanishes. The hysteresis keeps thermal flicker at a
         four-fold vertex from counting as neighbour changes.
+    channel : ChannelParameters or None
+        None: the periodic mode. Otherwise the channel mode (:mod:`potts.channel`): the labels
+        hold the walls as their largest label, on the wall rows only.
     """
 
     neighbour_order: int = 4
@@ -75,6 +80,7 @@ class PottsParameters:
     sampling: str = "boundary"
     large_bubble: int | None = None
     contact_to_gain: int = 3
+    channel: ChannelParameters | None = None
 
     def __post_init__(self) -> None:
         checks = [
@@ -152,6 +158,11 @@ class PottsModel:
             raise ValueError(f"labels shape {labels.shape} is not allowed: expected (ny, nx)")
         self.lattice = Lattice(labels.shape[0], labels.shape[1], self.parameters.neighbour_order)
         self.state = PottsState.from_labels(labels, self.lattice)
+        self.wall_label = self._check_walls()
+        if self.wall_label is not None:
+            self.state.channel = channel_mode.new_ledger(self.state.n_bubbles)
+        # The bubbles: every label but the wall's.
+        self.bubbles = np.arange(self.state.n_bubbles - (self.wall_label is not None))
         self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         self.target_area = self._target_area()
         self.large_bubble = self._large_bubble()
@@ -165,6 +176,8 @@ class PottsModel:
             compiled=compiled,
         )
         small = np.ones(self.state.n_bubbles, dtype=bool)
+        if self.wall_label is not None:
+            small[self.wall_label] = False
         if self.large_bubble is not None:
             small[self.large_bubble] = False
         self.small_bubbles = np.flatnonzero(small)
@@ -176,16 +189,40 @@ class PottsModel:
         self._last_sample: dict[str, Any] | None = None
 
     # construction ------------------------------------------------------------------------
+    def _check_walls(self) -> int | None:
+        """The wall label (the largest) in the channel mode, after checking it fills the rows."""
+        channel = self.parameters.channel
+        if channel is None:
+            return None
+        label = self.state.n_bubbles - 1
+        expected = channel_mode.wall_mask(self.lattice.shape, channel.wall_thickness)
+        if not np.array_equal(self.state.labels == label, expected):
+            raise ValueError(
+                f"labels are not allowed in the channel mode: expected the largest label {label} "
+                f"on exactly the {channel.wall_thickness} wall rows at each side "
+                "(see potts.channel.add_walls)"
+            )
+        if self.lattice.ny - 2 * channel.wall_thickness < 4:
+            raise ValueError(
+                f"wall_thickness = {channel.wall_thickness} is not allowed: it leaves a channel "
+                f"of {self.lattice.ny - 2 * channel.wall_thickness} rows, expected >= 4"
+            )
+        return label
+
     def _target_area(self) -> np.ndarray:
         target = self.parameters.target_area
+        n_bubbles = self.state.n_bubbles - (self.wall_label is not None)
         if target is None:
-            return self.state.area.astype(np.float64)
+            target = self.state.area[:n_bubbles].astype(np.float64)
         target = np.asarray(target, dtype=np.float64)
-        if target.shape != (self.state.n_bubbles,):
+        if target.shape != (n_bubbles,):
             raise ValueError(
                 f"target_area shape {target.shape} is not allowed: expected "
-                f"({self.state.n_bubbles},), one per bubble"
+                f"({n_bubbles},), one per bubble"
             )
+        if self.wall_label is not None:
+            # The wall's own target is its area: its area term is 0 and never changes.
+            target = np.append(target, float(self.state.area[self.wall_label]))
         return target
 
     def _large_bubble(self) -> int | None:
@@ -197,8 +234,9 @@ class PottsModel:
                     f"{self.state.n_bubbles - 1}"
                 )
             return int(chosen)
-        largest = int(np.argmax(self.target_area))
-        if self.target_area[largest] > 2 * np.median(self.target_area):
+        bubble_target = self.target_area[self.bubbles]
+        largest = int(np.argmax(bubble_target))
+        if bubble_target[largest] > 2 * np.median(bubble_target):
             return largest
         return None
 
@@ -210,9 +248,13 @@ class PottsModel:
         if p.area_stiffness is not None:
             terms.append(AreaConstraint(self.target_area, p.area_stiffness))
         if p.flow_velocity is not None or p.drive_force is not None:
-            terms.append(
-                CentreOfMassDrive(self.target_area, self._initial_force(), self.lattice.nx)
-            )
+            force_area = self.target_area.copy()
+            if self.wall_label is not None:
+                force_area[self.wall_label] = 0.0
+            terms.append(CentreOfMassDrive(force_area, self._initial_force(), self.lattice.nx))
+        if self.wall_label is not None:
+            mask = self.state.labels == self.wall_label
+            terms.append(WallEnergy(mask, self.wall_label, p.channel.wall_energy, self.lattice))
         return tuple(terms)
 
     def _initial_force(self) -> float:
@@ -225,7 +267,7 @@ class PottsModel:
         return 0.0
 
     def term(self, name: str) -> HamiltonianTerm | None:
-        """The active term called ``name`` ("boundary", "area", "drive"), or None."""
+        """The active term called ``name`` ("boundary", "area", "drive", "wall"), or None."""
         return next((t for t in self.terms if t.name == name), None)
 
     # running -----------------------------------------------------------------------------
@@ -265,6 +307,8 @@ class PottsModel:
             # Sweep to the next whole MCS so that feedback and samples fall on integer times.
             end = math.floor(self.state.time + 1e-9) + 1
             self.sweep.run(self.state, self.rng, end - self.state.time)
+            if self.wall_label is not None:
+                self._outlet()
             if drive is not None and self.parameters.flow_velocity is not None:
                 self._steer(drive)
             if sample_every is not None and step % sample_every == 0:
@@ -274,9 +318,33 @@ class PottsModel:
                     on_sample(sample)
         return samples
 
+    def _continuous_x(self) -> np.ndarray:
+        """x centroids [pixel] continuous in time: recycled labels' shifts added back."""
+        x = self.state.sum_x / self.state.area
+        if self.state.channel is not None:
+            x = x + self.state.channel["shift_x"]
+        return x
+
     def _mean_small_x(self) -> float:
         s = self.small_bubbles
+        if self.state.channel is not None:
+            return float(np.mean(self._continuous_x()[s]))
         return float(np.mean(self.state.sum_x[s] / self.state.area[s]))
+
+    def _outlet(self) -> None:
+        """Channel: recycle the small bubbles past the outlet; note when the LB reaches it."""
+        state = self.state
+        ledger = state.channel
+        channel_mode.recycle_at_outlet(
+            state.sum_x, state.area, ledger, self.lattice.nx, self.small_bubbles
+        )
+        lb = self.large_bubble
+        if (
+            lb is not None
+            and np.isnan(ledger["lb_exit_time"])
+            and state.sum_x[lb] / state.area[lb] >= self.lattice.nx
+        ):
+            ledger["lb_exit_time"] = float(state.time)
 
     def _steer(self, drive: CentreOfMassDrive) -> None:
         """PI control of f on the small bubbles' mean displacement error (pixels)."""
@@ -293,10 +361,18 @@ class PottsModel:
     # observables -------------------------------------------------------------------------
     def _initial_neighbours(self) -> set[tuple[int, int]]:
         threshold = self.parameters.contact_to_gain
-        return {pair for pair, n in contact_counts(self.state.labels).items() if n >= threshold}
+        return {pair for pair, n in self._contacts().items() if n >= threshold}
+
+    def _contacts(self) -> dict[tuple[int, int], int]:
+        """Bubble-bubble contacts (bubble-wall contacts are not neighbours)."""
+        contacts = contact_counts(self.state.labels)
+        if self.wall_label is not None:
+            wall = self.wall_label
+            contacts = {pair: n for pair, n in contacts.items() if wall not in pair}
+        return contacts
 
     def _update_neighbours(self) -> None:
-        contacts = contact_counts(self.state.labels)
+        contacts = self._contacts()
         threshold = self.parameters.contact_to_gain
         now = self.state.time
         for pair in sorted(self._neighbours - contacts.keys()):
@@ -343,7 +419,8 @@ class PottsModel:
         return sorted({b if a == label else a for a, b in self._neighbours if label in (a, b)})
 
     def pressures(self) -> np.ndarray:
-        """Bubble pressures ``-2 lambda (a - A)`` [J / pixel], zeros without the area term."""
+        """Pressures ``-2 lambda (a - A)`` [J / pixel] per label (the wall's is 0), zeros without
+        the area term."""
         area_term = self.term("area")
         if area_term is None:
             return np.zeros(self.state.n_bubbles)
@@ -369,12 +446,13 @@ class PottsModel:
         pressure = self.pressures()
         lb = self.large_bubble
         drive = self.term("drive")
+        foam_x = centroids[:, 0] if state.channel is None else self._continuous_x()
         out: dict[str, Any] = {
             "time": state.time,
-            "mean_foam_x": float(np.mean(centroids[small, 0])),
+            "mean_foam_x": float(np.mean(foam_x[small])),
             "mean_foam_y": float(np.mean(centroids[small, 1])),
-            "mean_pressure": float(np.mean(pressure)),
-            "pressure_std": float(np.std(pressure)),
+            "mean_pressure": float(np.mean(pressure[self.bubbles])),
+            "pressure_std": float(np.std(pressure[self.bubbles])),
             "boundary_energy": self.boundary_energy(),
             "area_mean": float(np.mean(state.area[small])),
             "area_std": float(np.std(state.area[small])),
@@ -402,8 +480,53 @@ class PottsModel:
                     out[key + axis] = (out[name] - previous[name]) / elapsed
                 elif name in out:
                     out[key + axis] = 0.0
+        if state.channel is not None:
+            self._channel_sample(out, foam_x, centroids, previous, elapsed)
         self._last_sample = out
         return out
+
+    def _channel_sample(
+        self,
+        out: dict[str, Any],
+        foam_x: np.ndarray,
+        centroids: np.ndarray,
+        previous: dict[str, Any] | None,
+        elapsed: float,
+    ) -> None:
+        """Channel entries; ``mean_foam_v*`` over the small bubbles in the measurement region.
+
+        A bubble counts when it was inside :data:`potts.channel.MEASURE_REGION` at the previous
+        sample and is the same bubble now (same ``bubble_id``): bubbles re-entering at the
+        seam neither enter nor bias the mean.
+        """
+        ledger = self.state.channel
+        area = self.state.area
+        out.update(
+            recycled_total=int(ledger["recycled"]),
+            recycled_area=int(ledger["recycled_area"]),
+            bubble_area_total=int(area[self.bubbles].sum()),
+            wall_area=int(area[self.wall_label]),
+            lb_exit_time=float(ledger["lb_exit_time"]),
+            _continuous_x=foam_x.copy(),
+            _continuous_y=centroids[:, 1].copy(),
+            _bubble_id=ledger["bubble_id"].copy(),
+        )
+        if previous is None or elapsed <= 0 or "_continuous_x" not in previous:
+            return
+        small = self.small_bubbles
+        before_x = previous["_continuous_x"][small]
+        kept = channel_mode.in_measure_region(before_x, self.lattice.nx) & (
+            previous["_bubble_id"][small] == ledger["bubble_id"][small]
+        )
+        out["measured_bubbles"] = int(kept.sum())
+        if kept.any():
+            chosen = small[kept]
+            out["mean_foam_vx"] = float(
+                np.mean(foam_x[chosen] - previous["_continuous_x"][chosen]) / elapsed
+            )
+            out["mean_foam_vy"] = float(
+                np.mean(centroids[chosen, 1] - previous["_continuous_y"][chosen]) / elapsed
+            )
 
     # checkpoints -------------------------------------------------------------------------
     def checkpoint(self) -> dict[str, Any]:

@@ -50,6 +50,10 @@ class PottsState:
         Monte Carlo steps [MCS] done; one MCS is N = ny * nx random-site attempts.
     rng_state : dict or None
         ``bit_generator.state`` of the run's Generator when the state was last saved.
+    channel : dict or None
+        The channel mode's bookkeeping (:func:`potts.channel.new_ledger`): bubble identities,
+        the x shift of each recycled label, recycled count and area, LB exit time. None in the
+        periodic mode.
     """
 
     labels: np.ndarray
@@ -63,6 +67,7 @@ class PottsState:
     n_boundary: int
     time: float = 0.0
     rng_state: dict[str, Any] | None = field(default=None, repr=False)
+    channel: dict[str, Any] | None = field(default=None, repr=False)
 
     @classmethod
     def from_labels(
@@ -151,11 +156,19 @@ class PottsState:
         """A deep copy (arrays copied, RNG state dict copied)."""
         arrays = {name: getattr(self, name).copy() for name in _ARRAYS}
         rng_state = None if self.rng_state is None else _deep_copy_dict(self.rng_state)
-        return PottsState(**arrays, n_boundary=self.n_boundary, time=self.time, rng_state=rng_state)
+        return PottsState(
+            **arrays,
+            n_boundary=self.n_boundary,
+            time=self.time,
+            rng_state=rng_state,
+            channel=_copy_channel(self.channel),
+        )
 
     def save(self, path: str | Path) -> None:
         """Write the state (arrays, time, RNG state) to one ``.npz`` file."""
         arrays = {name: getattr(self, name) for name in _ARRAYS}
+        for key, value in (self.channel or {}).items():
+            arrays[_CHANNEL_PREFIX + key] = np.asarray(value)
         np.savez(
             path,
             **arrays,
@@ -169,11 +182,20 @@ class PottsState:
         """Read a state written by :meth:`save`; restore a Generator with ``rng_state``."""
         with np.load(path) as data:
             arrays = {name: data[name] for name in _ARRAYS}
+            channel = {
+                name[len(_CHANNEL_PREFIX) :]: data[name]
+                for name in data.files
+                if name.startswith(_CHANNEL_PREFIX)
+            }
+            for key, value in channel.items():
+                if value.ndim == 0:
+                    channel[key] = value.item()
             return cls(
                 **arrays,
                 n_boundary=int(data["n_boundary"]),
                 time=float(data["time"]),
                 rng_state=json.loads(str(data["rng_state"])),
+                channel=channel or None,
             )
 
     def consistency_errors(self, lattice: Lattice) -> list[str]:
@@ -209,6 +231,15 @@ _ARRAYS = (
     "boundary_sites",
     "position_in_set",
 )
+
+
+_CHANNEL_PREFIX = "channel__"
+
+
+def _copy_channel(channel: dict[str, Any] | None) -> dict[str, Any] | None:
+    if channel is None:
+        return None
+    return {k: v.copy() if isinstance(v, np.ndarray) else v for k, v in channel.items()}
 
 
 def _circular_mean(coordinate: np.ndarray, labels: np.ndarray, period: int, n: int) -> np.ndarray:

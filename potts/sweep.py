@@ -261,6 +261,7 @@ def metropolis_sweep(
             params[0],
             params[1],
             params[2],
+            params[3],
         )
         if energy_change > 0.0:
             if temperature <= 0.0 or rng.random() >= math.exp(-energy_change / temperature):

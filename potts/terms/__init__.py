@@ -4,6 +4,7 @@ from .area import AreaConstraint
 from .base import KERNEL_REQUESTS, HamiltonianTerm
 from .boundary import BoundaryEnergy
 from .drive import CentreOfMassDrive
+from .wall import WallEnergy
 
 __all__ = [
     "AreaConstraint",
@@ -11,4 +12,5 @@ __all__ = [
     "CentreOfMassDrive",
     "HamiltonianTerm",
     "KERNEL_REQUESTS",
+    "WallEnergy",
 ]

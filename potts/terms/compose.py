@@ -1,6 +1,6 @@
 """The composed delta: every known term has a slot; an empty slot (None) is compiled out.
 
-``composed_delta(..., boundary, area_term, drive)`` takes one parameter tuple per slot of
+``composed_delta(..., boundary, area_term, drive, wall)`` takes one parameter tuple per slot of
 ``SLOTS``, or ``None`` for a term the scene does not list. Its numba implementation is chosen at
 compile time from the argument *types* (an ``@overload``): a NoneType slot gets a function that
 returns the constant 0.0, which LLVM folds away, so an absent term is not in the machine code,
@@ -25,9 +25,10 @@ from numba.extending import overload
 from .area import area_delta
 from .boundary import boundary_delta
 from .drive import drive_delta
+from .wall import wall_delta
 
-SLOTS = ("boundary", "area", "drive")
-_KERNELS = (boundary_delta, area_delta, drive_delta)
+SLOTS = ("boundary", "area", "drive", "wall")
+_KERNELS = (boundary_delta, area_delta, drive_delta, wall_delta)
 
 
 @njit(inline="always")
@@ -36,11 +37,11 @@ def _absent(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
 
 
 def composed_delta(
-    labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive
+    labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive, wall
 ):
     """Sum of the deltas of the filled slots (plain-Python version, used by the reference)."""
     total = 0.0
-    for kernel, params in zip(_KERNELS, (boundary, area_term, drive), strict=True):
+    for kernel, params in zip(_KERNELS, (boundary, area_term, drive, wall), strict=True):
         if params is not None:
             total += kernel.py_func(
                 labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params
@@ -50,20 +51,21 @@ def composed_delta(
 
 @overload(composed_delta, inline="always")
 def _composed_delta_for_types(
-    labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive
+    labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive, wall
 ):
-    first, second, third = (
+    first, second, third, fourth = (
         _absent if isinstance(slot, (types.NoneType, types.Omitted)) else kernel
-        for slot, kernel in zip((boundary, area_term, drive), _KERNELS, strict=True)
+        for slot, kernel in zip((boundary, area_term, drive, wall), _KERNELS, strict=True)
     )
 
     def implementation(
-        labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive
+        labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive, wall
     ):
         return (
             first(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary)
             + second(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, area_term)
             + third(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, drive)
+            + fourth(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, wall)
         )
 
     return implementation

@@ -44,7 +44,8 @@ class CentreOfMassDrive(HamiltonianTerm):
     Parameters
     ----------
     force_area : array of float, shape (n_bubbles,)
-        A_s, the area the force is proportional to [pixel] (the target areas).
+        A_s, the area the force is proportional to [pixel] (the target areas; 0 for the frozen
+        wall label of a channel).
     amplitude : float
         f, force per unit area [energy / pixel^3]; may be changed between sweeps.
     period_x : int
@@ -55,9 +56,9 @@ class CentreOfMassDrive(HamiltonianTerm):
 
     def __init__(self, force_area: np.ndarray, amplitude: float, period_x: int) -> None:
         force_area = np.asarray(force_area, dtype=np.float64)
-        if force_area.ndim != 1 or not np.all(force_area > 0):
+        if force_area.ndim != 1 or not np.all(force_area >= 0):
             raise ValueError(
-                f"force_area = {force_area!r} is not allowed: expected a 1-d array of values > 0"
+                f"force_area = {force_area!r} is not allowed: expected a 1-d array of values >= 0"
             )
         self.force_area = force_area
         self.amplitude = float(amplitude)

@@ -15,7 +15,20 @@ from potts.terms.compose import SLOTS, composed_delta
 def compiled_delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, slots):
     """The composition exactly as the sweep compiles it (one specialisation per None pattern)."""
     return composed_delta(
-        labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, slots[0], slots[1], slots[2]
+        labels,
+        area,
+        sum_x,
+        sum_y,
+        wrap_y,
+        wrap_x,
+        y,
+        x,
+        old,
+        new,
+        slots[0],
+        slots[1],
+        slots[2],
+        slots[3],
     )
 
 
