@@ -73,12 +73,17 @@ def wall_mask(shape: tuple[int, int], wall_thickness: int) -> np.ndarray:
     return mask
 
 
-def add_walls(labels: np.ndarray, wall_thickness: int) -> tuple[np.ndarray, np.ndarray]:
+def add_walls(
+    labels: np.ndarray, wall_thickness: int, smallest_piece: float = 0.25
+) -> tuple[np.ndarray, np.ndarray]:
     """Cut a periodic foam to a channel: wall rows added below and above.
 
     The foam's periodic y seam becomes the walls, so a bubble that crossed it is clipped into two
-    pieces, each its own bubble. Labels are renumbered ``0 .. n-1`` (4-connected pieces, x
-    periodic) and the wall gets label n.
+    pieces, each its own bubble. A piece smaller than ``smallest_piece`` times the median piece
+    is merged into the neighbour it shares most edges with: slivers of a few pixels would sit at
+    the wall unable to move (a one-pixel bubble cannot lose its site) and bias the mean foam
+    velocity. Labels are renumbered ``0 .. n-1`` (4-connected pieces, x periodic) and the wall
+    gets label n.
 
     Parameters
     ----------
@@ -86,6 +91,8 @@ def add_walls(labels: np.ndarray, wall_thickness: int) -> tuple[np.ndarray, np.n
         Periodic bubble labels ``0 .. m-1``.
     wall_thickness : int
         t >= 2 rows of wall at each side.
+    smallest_piece : float
+        Pieces below this fraction of the median piece area are merged into a neighbour.
 
     Returns
     -------
@@ -115,8 +122,33 @@ def add_walls(labels: np.ndarray, wall_thickness: int) -> tuple[np.ndarray, np.n
             members = [i for i in range(1, n_pieces + 1) if _root(parent, i) == root]
             inner[np.isin(pieces, members)] = len(origin)
             origin.append(label)
-    out[out < 0] = len(origin)
-    return out, np.asarray(origin, dtype=np.int64)
+    origin_array = np.asarray(origin, dtype=np.int64)
+    inner[:] = _merge_small_pieces(inner, smallest_piece)
+    kept, inner[:] = np.unique(inner, return_inverse=True)
+    out[out < 0] = kept.size
+    return out, origin_array[kept]
+
+
+def _merge_small_pieces(pieces: np.ndarray, smallest_piece: float) -> np.ndarray:
+    """Give each piece below ``smallest_piece`` x the median area to its main 4-neighbour."""
+    pieces = pieces.copy()
+    area = np.bincount(pieces.ravel())
+    small = np.flatnonzero((area > 0) & (area < smallest_piece * np.median(area[area > 0])))
+    for piece in small:
+        mask = pieces == piece
+        around = []
+        for axis, step in ((0, 1), (0, -1), (1, 1), (1, -1)):
+            shifted = np.roll(pieces, step, axis=axis)
+            # No neighbours across the walls: rows rolled in from the other side are dropped.
+            valid = np.ones_like(mask)
+            if axis == 0:
+                valid[0 if step == 1 else -1] = False
+            around.append(shifted[mask & valid])
+        candidates = np.concatenate(around)
+        candidates = candidates[(candidates != piece) & ~np.isin(candidates, small)]
+        if candidates.size:
+            pieces[mask] = np.bincount(candidates).argmax()
+    return pieces
 
 
 def _root(parent: list[int], i: int) -> int:

@@ -11,6 +11,13 @@ neighbour pair lost or gained (a T1 makes one of each), detected with hysteresis
 is a reverted film flicker (seen at rest too) and is not reported. A loss and a gain of four
 distinct bubbles close in time and place are one T1 row (a, b lose contact, c, d gain it); an
 unpaired change is a row with -1 for the missing pair. ``t1_total`` counts rows.
+
+``potts.drive = "channel"`` (:mod:`potts.channel`): the periodic raster is cut to a channel by
+wall rows of ``potts.wall_thickness`` added at its y seam, so bubbles that crossed the seam are
+clipped (each piece its own bubble, target area scaled by the piece's share; slivers merged into
+a neighbour). The same steered drive moves the foam; bubbles crossing the outlet re-enter as new
+bubbles at the inlet. ``mean_foam_vx`` is measured on the bubbles in the middle half of the
+channel. When the LB reaches the outlet the measurement window ends (``window_end``, a note).
 """
 
 from __future__ import annotations
@@ -22,12 +29,13 @@ import numpy as np
 import pandas as pd
 
 from potts import PottsModel, PottsParameters
+from potts.channel import ChannelParameters, add_walls
 from potts.observables import pair_t1_events
 
 from ..foam.network import FoamNetwork
 from ..foam.raster import rasterise
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
-from ..scene import Scene, SceneError
+from ..scene import Scene
 
 __all__ = ["run_potts", "draw_labels"]
 
@@ -47,6 +55,9 @@ TRAJECTORY_KEYS = {
 
 
 def _parameters(scene: Scene, target_area: np.ndarray, large_bubble: int | None, flow: bool):
+    channel = None
+    if scene["potts.drive"] == "channel":
+        channel = ChannelParameters(scene["potts.wall_thickness"], scene["potts.wall_energy"])
     return PottsParameters(
         neighbour_order=scene["potts.neighbour_order"],
         temperature=scene["potts.temperature"],
@@ -60,7 +71,26 @@ def _parameters(scene: Scene, target_area: np.ndarray, large_bubble: int | None,
         sampling=scene["potts.sampling"],
         large_bubble=large_bubble,
         contact_to_gain=scene["potts.contact_to_gain"],
+        channel=channel,
     )
+
+
+def _channel_foam(
+    labels: np.ndarray, target_area: np.ndarray, large_bubble: int | None, wall_thickness: int
+) -> tuple[np.ndarray, np.ndarray, int | None]:
+    """Walls added at the y seam; targets of clipped pieces scaled by their share of the bubble.
+
+    Returns the walled labels, the bubbles' target areas and the LB label (its largest piece).
+    """
+    original_area = np.bincount(labels.ravel(), minlength=target_area.size)
+    walled, origin = add_walls(labels, wall_thickness)
+    piece_area = np.bincount(walled.ravel(), minlength=origin.size + 1)[: origin.size]
+    targets = target_area[origin] * piece_area / original_area[origin]
+    lb = None
+    if large_bubble is not None:
+        pieces = np.flatnonzero(origin == large_bubble)
+        lb = int(pieces[np.argmax(piece_area[pieces])])
+    return walled, targets, lb
 
 
 def run_potts(
@@ -84,16 +114,26 @@ def run_potts(
     ModelRun
         Trajectory in pixels and MCS (time 0 = start of the flow), neighbour changes as T1 rows.
     """
-    if scene["potts.drive"] == "channel":
-        raise SceneError(
-            "potts.drive = 'channel' is not allowed yet: expected 'periodic' (the channel mode "
-            "with inlet nucleation is not built)"
-        )
     labels, meta = rasterise(network, scene["potts.pixels_per_bubble"])
     pixels = float(meta["pixels_per_bubble"])
     target_area = network.target_area * pixels
     large_bubble = int(network.large_bubble) if network.large_bubble >= 0 else None
+    channel = scene["potts.drive"] == "channel"
+    if channel:
+        n_bubbles = target_area.size
+        labels, target_area, large_bubble = _channel_foam(
+            labels, target_area, large_bubble, scene["potts.wall_thickness"]
+        )
+        meta["shape"] = list(labels.shape)
     notes = [f"lattice {meta['shape'][0]} x {meta['shape'][1]}, {pixels:.2f} pixels per bubble"]
+    if channel:
+        notes.append(
+            f"channel: walls of {scene['potts.wall_thickness']} rows cut the periodic foam at its "
+            f"y seam ({n_bubbles} bubbles became {target_area.size}: crossing bubbles clipped); "
+            "bubbles leaving at the outlet re-enter as new bubbles at the inlet"
+        )
+        if large_bubble is None and network.large_bubble >= 0:
+            notes.append("the large bubble was lost when the foam was cut to a channel")
     for effect in ("effects.friction", "effects.t1"):
         if scene.has(effect):
             notes.append(f"{effect} has no Potts counterpart: Metropolis dynamics stands for it")
@@ -119,6 +159,9 @@ def run_potts(
     events = _t1_table(model, start_time, scene["potts.flicker_time"])
     trajectory = _trajectory(samples, start_time, model, events)
     forces = trajectory["driving_force"].to_numpy()
+    window_end = None
+    if channel:
+        window_end = _channel_summary(model, samples, start_time, extra, notes)
     extra.update(
         temperature=scene["potts.temperature"],
         neighbour_order=scene["potts.neighbour_order"],
@@ -135,11 +178,42 @@ def run_potts(
         units={"length": "pixel", "time": "MCS", "velocity": "pixel/MCS", "pressure": "J/pixel"},
         length_scale=float(np.sqrt(pixels)),
         steps=duration,
+        window_end=window_end,
         notes=notes,
         summary_extra=extra,
-        draw=lambda ax: draw_labels(ax, state.labels, large_bubble),
+        draw=lambda ax: draw_labels(ax, state.labels, large_bubble, model.wall_label),
         state=model.checkpoint(),
     )
+
+
+def _channel_summary(
+    model: PottsModel,
+    samples: list[dict],
+    start_time: float,
+    extra: dict[str, Any],
+    notes: list[str],
+) -> float | None:
+    """Channel entries of the summary; the end of the window if the LB reached the outlet."""
+    first, last = samples[0], samples[-1]
+    elapsed = last["time"] - first["time"]
+    width = model.lattice.ny - 2 * model.parameters.channel.wall_thickness
+    recycled_area = last["recycled_area"] - first["recycled_area"]
+    extra.update(
+        channel_width=width,
+        wall_thickness=model.parameters.channel.wall_thickness,
+        bubbles_recycled=last["recycled_total"] - first["recycled_total"],
+        recycled_area=recycled_area,
+        # Injected area flux per unit width: v0 in plug flow.
+        injected_flux_per_width=recycled_area / (elapsed * width) if elapsed > 0 else 0.0,
+    )
+    exit_time = last["lb_exit_time"]
+    if np.isnan(exit_time):
+        return None
+    notes.append(
+        f"the large bubble reached the outlet at t = {exit_time - start_time:.0f} MCS: the "
+        "measurement window ends there"
+    )
+    return float(exit_time - start_time)
 
 
 def _trajectory(
@@ -192,8 +266,10 @@ def _t1_table(model: PottsModel, start_time: float, flicker_time: float) -> pd.D
     return table[list(T1_COLUMNS)]
 
 
-def draw_labels(ax: Any, labels: np.ndarray, large_bubble: int | None) -> None:
-    """Draw the lattice, one pastel colour per bubble, the LB in red, films dark."""
+def draw_labels(
+    ax: Any, labels: np.ndarray, large_bubble: int | None, wall_label: int | None = None
+) -> None:
+    """Draw the lattice, one pastel colour per bubble, the LB in red, films and walls dark."""
     rng = np.random.default_rng(0)
     colours = 0.55 + 0.45 * rng.random((int(labels.max()) + 1, 3))
     image = colours[labels]
@@ -201,6 +277,8 @@ def draw_labels(ax: Any, labels: np.ndarray, large_bubble: int | None) -> None:
         image[labels == large_bubble] = (0.85, 0.2, 0.2)
     films = (labels != np.roll(labels, 1, axis=0)) | (labels != np.roll(labels, 1, axis=1))
     image[films] *= 0.35
+    if wall_label is not None:
+        image[labels == wall_label] = (0.25, 0.25, 0.25)
     ax.imshow(image, origin="lower", interpolation="nearest")
     ax.set_xlabel("x [pixel]")
     ax.set_ylabel("y [pixel]")

@@ -30,7 +30,24 @@ POTTS = {
         "str",
         "periodic",
         choices=("periodic", "channel"),
-        doc="periodic: centre-of-mass force steered to v0; channel: not built yet",
+        doc="periodic: centre-of-mass force steered to v0 in a periodic box; channel: the same "
+        "drive between two walls, bubbles leaving at the outlet re-enter as new inlet bubbles",
+    ),
+    "wall_thickness": Key(
+        "int",
+        2,
+        low=2,
+        high=32,
+        units="pixel",
+        doc="channel: wall rows at each side (2 t > 3, the largest stencil reach)",
+    ),
+    "wall_energy": Key(
+        "float",
+        0.0,
+        low=-1.0,
+        high=10.0,
+        units="J",
+        doc="channel: J_w per bubble-wall pair on top of J (a constant while bubbles fill it)",
     ),
     "boundary_energy": Key(
         "float", 1.0, low=0.0, low_open=True, units="J", doc="J per unlike neighbour pair"

@@ -9,7 +9,7 @@ import pytest
 from compare.adapters.potts import run_potts
 from compare.foam.build import build_foam
 from compare.result import REQUIRED_TRAJECTORY, T1_COLUMNS
-from compare.scene import SceneError, load_scene
+from compare.scene import load_scene
 
 QUICK = [
     "run.duration=300",
@@ -37,12 +37,6 @@ def test_quick_scene_runs_with_the_contract_columns():
     # The feedback imposes v0 = effects.flow.velocity pixels/MCS on the small bubbles.
     mean_x_velocity = run.trajectory["mean_foam_vx"].iloc[1:].mean()
     assert mean_x_velocity == pytest.approx(scene["effects.flow.velocity"], rel=0.1)
-
-
-def test_channel_drive_is_refused_with_the_key_named():
-    scene = load_scene("quick", [*QUICK, "potts.drive='channel'"])
-    with pytest.raises(SceneError, match="potts.drive"):
-        run_potts(scene, build_foam(scene))
 
 
 @pytest.mark.parametrize(
