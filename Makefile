@@ -15,7 +15,7 @@ $(STAMP): $(BIN)/python pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/foam run default --model vertex --out results/demo --force
+	$(BIN)/foam compare default --out results/demo --force
 
 test: $(STAMP)
 	$(BIN)/ruff check .

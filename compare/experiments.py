@@ -275,7 +275,10 @@ def compare_model(scene: Scene, model: str, options: SweepOptions) -> ModelCompa
     fit_approx = _fit(curve, ratio, exact=False)
     fit_exact = _fit(curve, ratio, exact=True) if model == "vertex" else None
     sizes, size_fit = size_scan(scene, model, scene["compare.area_ratios"], options)
-    example_v0 = velocities[len(velocities) // 2]
+    # The figures of one run show migration: take the middle one of the migrating curve points
+    # (pinned LB states above threshold exist, see docs/physics-findings.md).
+    migrating = curve.loc[curve["migrating"], "v0"].tolist() or velocities
+    example_v0 = migrating[len(migrating) // 2]
     example = api.run(_at_velocity(scene, example_v0), model)
     runs = len(threshold.runs) + len(curve) + int(sizes["runs"].sum()) + 1
     seconds = (
