@@ -116,13 +116,33 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-# What --quick changes: a coarser threshold, fewer velocity-curve points, shorter runs. Kept in
-# one place so the report can say exactly what a quick comparison was.
-QUICK_OVERRIDES = (
+# What --quick changes: half the box, a coarser lattice, shorter runs, a coarser threshold and
+# fewer velocity-curve points. Kept in one place so the report can say what a quick comparison was.
+QUICK_SETTINGS = (
     "compare.relative_precision=0.5",
-    "compare.max_runs=8",
+    "compare.max_runs=6",
     "compare.velocity_factors=[1.5, 2.5, 4.0]",
+    "run.duration=10.0",
+    "run.transient=2.5",
+    "potts.pixels_per_bubble=49",
 )
+
+
+def quick_overrides(scene) -> list[str]:
+    """Overrides that make ``scene`` a coarse comparison (about 2 minutes on 2 cores)."""
+    nx = max(8, scene["foam.nx"] // 2)
+    ny = max(6, scene["foam.ny"] // 2)
+    if scene["foam.kind"] == "hexagonal":
+        ny += ny % 2
+    out = [f"foam.nx={nx}", f"foam.ny={ny}", *QUICK_SETTINGS]
+    if scene.has("large_bubble"):
+        # The LB keeps at most 1/8 of the smaller box; the size scan takes it and half of it.
+        ratio = min(scene["large_bubble.area_ratio"], nx * ny / 8)
+        out.append(f"large_bubble.area_ratio={ratio}")
+        out.append(f"compare.area_ratios={[max(2.0, ratio / 2), ratio]}")
+    if scene["run.duration_unit"] == "model_time":
+        out = [o for o in out if not o.startswith("run.")]
+    return out
 
 
 def _sweep_options(args: argparse.Namespace):
@@ -138,8 +158,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .report import write_report
     from .scene import load_scene
 
-    overrides = _overrides(args) + (list(QUICK_OVERRIDES) if args.quick else [])
-    scene = load_scene(args.scene, overrides)
+    scene = load_scene(args.scene, _overrides(args))
+    if args.quick:
+        scene = scene.with_overrides(quick_overrides(scene))
     name = Path(args.scene).stem
     out = args.out or Path("results") / f"compare-{name}"
     with atomic_directory(out, force=args.force) as work:
