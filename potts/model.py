@@ -16,6 +16,7 @@ import numpy as np
 
 from . import channel as channel_mode
 from .channel import ChannelParameters
+from .inlet import ChannelFlow
 from .lattice import Lattice
 from .observables import contact_counts
 from .state import PottsState
@@ -41,7 +42,8 @@ class PottsParameters:
         A_s [pixel]; default the initial areas. Also the areas the drive force is proportional to.
     flow_velocity : float or None
         v0 [pixel / MCS]: the drive amplitude is steered so that the mean small-bubble velocity
-        along x is v0. None: no flux feedback.
+        along x is v0. None: no flux feedback. In the channel mode v0 sets the nucleation period
+        instead (the injection drives the flux; no drive term unless ``drive_force``).
     drive_force : float or None
         f [J / pixel^3] held fixed (no feedback) when ``flow_velocity`` is None; the initial f of
         the feedback otherwise. None with ``flow_velocity`` None: no drive term at all.
@@ -63,8 +65,9 @@ class PottsParameters:
         neighbours when the contact vanishes. The hysteresis keeps thermal flicker at a
         four-fold vertex from counting as neighbour changes.
     channel : ChannelParameters or None
-        None: the periodic mode. Otherwise the channel mode (:mod:`potts.channel`): the labels
-        hold the walls as their largest label, on the wall rows only.
+        None: the periodic mode. Otherwise the channel mode (:mod:`potts.channel`): labels as
+        :func:`potts.channel.channel_layout` makes them (bubble slots, wall, medium), and
+        ``target_area`` has one entry per bubble slot.
     """
 
     neighbour_order: int = 4
@@ -157,12 +160,12 @@ class PottsModel:
         if labels.ndim != 2:
             raise ValueError(f"labels shape {labels.shape} is not allowed: expected (ny, nx)")
         self.lattice = Lattice(labels.shape[0], labels.shape[1], self.parameters.neighbour_order)
-        self.state = PottsState.from_labels(labels, self.lattice)
-        self.wall_label = self._check_walls()
-        if self.wall_label is not None:
-            self.state.channel = channel_mode.new_ledger(self.state.n_bubbles)
-        # The bubbles: every label but the wall's.
-        self.bubbles = np.arange(self.state.n_bubbles - (self.wall_label is not None))
+        # The channel's free bubble slots are absent labels.
+        n_labels = int(labels.max()) + 1 if self.parameters.channel is not None else None
+        self.state = PottsState.from_labels(labels, self.lattice, n_labels=n_labels)
+        self.wall_label, self.medium_label = self._check_walls()
+        # The bubbles present: every label but the wall's and the medium's, if not a free slot.
+        self.bubbles = np.flatnonzero(self.state.area[: self.wall_label] > 0)
         self.rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         self.target_area = self._target_area()
         self.large_bubble = self._large_bubble()
@@ -175,12 +178,8 @@ class PottsModel:
             sampling=self.parameters.sampling,
             compiled=compiled,
         )
-        small = np.ones(self.state.n_bubbles, dtype=bool)
-        if self.wall_label is not None:
-            small[self.wall_label] = False
-        if self.large_bubble is not None:
-            small[self.large_bubble] = False
-        self.small_bubbles = np.flatnonzero(small)
+        self.small_bubbles = self.bubbles[self.bubbles != self.large_bubble]
+        self.channel_flow = ChannelFlow(self) if self.wall_label is not None else None
         self.feedback = _Feedback(
             start_position=self._mean_small_x(), base_force=self._initial_force()
         )
@@ -189,31 +188,37 @@ class PottsModel:
         self._last_sample: dict[str, Any] | None = None
 
     # construction ------------------------------------------------------------------------
-    def _check_walls(self) -> int | None:
-        """The wall label (the largest) in the channel mode, after checking it fills the rows."""
+    def _check_walls(self) -> tuple[int | None, int | None]:
+        """Wall and medium labels (the two largest) in the channel mode, after checks."""
         channel = self.parameters.channel
         if channel is None:
-            return None
-        label = self.state.n_bubbles - 1
+            return None, None
+        label = self.state.n_bubbles - 2
+        if label < 1 or not np.any(self.state.labels == label + 1):
+            raise ValueError(
+                "labels are not allowed in the channel mode: expected bubble slots, the wall and "
+                "the medium (largest label, present) as potts.channel.channel_layout makes them"
+            )
         expected = channel_mode.wall_mask(self.lattice.shape, channel.wall_thickness)
         if not np.array_equal(self.state.labels == label, expected):
             raise ValueError(
-                f"labels are not allowed in the channel mode: expected the largest label {label} "
+                f"labels are not allowed in the channel mode: expected the wall label {label} "
                 f"on exactly the {channel.wall_thickness} wall rows at each side "
-                "(see potts.channel.add_walls)"
+                "(see potts.channel.channel_layout)"
             )
         if self.lattice.ny - 2 * channel.wall_thickness < 4:
             raise ValueError(
                 f"wall_thickness = {channel.wall_thickness} is not allowed: it leaves a channel "
                 f"of {self.lattice.ny - 2 * channel.wall_thickness} rows, expected >= 4"
             )
-        return label
+        return label, label + 1
 
     def _target_area(self) -> np.ndarray:
         target = self.parameters.target_area
-        n_bubbles = self.state.n_bubbles - (self.wall_label is not None)
+        n_bubbles = self.state.n_bubbles - 2 * (self.wall_label is not None)
         if target is None:
-            target = self.state.area[:n_bubbles].astype(np.float64)
+            # A free slot's target is set when a bubble is nucleated in it.
+            target = np.maximum(self.state.area[:n_bubbles], 1).astype(np.float64)
         target = np.asarray(target, dtype=np.float64)
         if target.shape != (n_bubbles,):
             raise ValueError(
@@ -221,8 +226,10 @@ class PottsModel:
                 f"({n_bubbles},), one per bubble"
             )
         if self.wall_label is not None:
-            # The wall's own target is its area: its area term is 0 and never changes.
-            target = np.append(target, float(self.state.area[self.wall_label]))
+            # The wall's own target is its area: its area term is 0 and never changes. The
+            # medium's entry is unused (no constraint).
+            wall_area = float(self.state.area[self.wall_label])
+            target = np.append(target, [wall_area, 1.0])
         return target
 
     def _large_bubble(self) -> int | None:
@@ -246,15 +253,26 @@ class PottsModel:
         if p.boundary_energy is not None:
             terms.append(BoundaryEnergy(self.lattice, p.boundary_energy))
         if p.area_stiffness is not None:
-            terms.append(AreaConstraint(self.target_area, p.area_stiffness))
-        if p.flow_velocity is not None or p.drive_force is not None:
+            terms.append(AreaConstraint(self.target_area, p.area_stiffness, self.medium_label))
+        # In the channel the injection drives the flux (v0 sets the nucleation period): the
+        # centre-of-mass drive only when a fixed force is asked for.
+        wants_drive = p.drive_force is not None or (
+            p.flow_velocity is not None and p.channel is None
+        )
+        if wants_drive:
             force_area = self.target_area.copy()
             if self.wall_label is not None:
-                force_area[self.wall_label] = 0.0
+                # The medium, the wall and free slots feel no force.
+                force_area[self.state.area == 0] = 0.0
+                force_area[[self.wall_label, self.medium_label]] = 0.0
             terms.append(CentreOfMassDrive(force_area, self._initial_force(), self.lattice.nx))
         if self.wall_label is not None:
             mask = self.state.labels == self.wall_label
-            terms.append(WallEnergy(mask, self.wall_label, p.channel.wall_energy, self.lattice))
+            terms.append(
+                WallEnergy(
+                    mask, self.wall_label, self.medium_label, p.channel.wall_energy, self.lattice
+                )
+            )
         return tuple(terms)
 
     def _initial_force(self) -> float:
@@ -303,13 +321,16 @@ class PottsModel:
             self._last_sample = self.sample()
         samples = []
         drive = self.term("drive")
+        channel = self.channel_flow is not None
         for step in range(1, n_mcs + 1):
             # Sweep to the next whole MCS so that feedback and samples fall on integer times.
             end = math.floor(self.state.time + 1e-9) + 1
+            if self.channel_flow is not None:
+                medium_before = int(self.state.area[self.medium_label])
             self.sweep.run(self.state, self.rng, end - self.state.time)
-            if self.wall_label is not None:
-                self._outlet()
-            if drive is not None and self.parameters.flow_velocity is not None:
+            if self.channel_flow is not None:
+                self.channel_flow.after_sweep(medium_before)
+            if drive is not None and self.parameters.flow_velocity is not None and not channel:
                 self._steer(drive)
             if sample_every is not None and step % sample_every == 0:
                 sample = self.sample()
@@ -318,33 +339,29 @@ class PottsModel:
                     on_sample(sample)
         return samples
 
-    def _continuous_x(self) -> np.ndarray:
-        """x centroids [pixel] continuous in time: recycled labels' shifts added back."""
-        x = self.state.sum_x / self.state.area
-        if self.state.channel is not None:
-            x = x + self.state.channel["shift_x"]
-        return x
-
     def _mean_small_x(self) -> float:
+        if self.channel_flow is not None:
+            # Bubbles come and go: the mean displacement of those present, MCS by MCS.
+            return float(self.state.channel["tracked_x"])
         s = self.small_bubbles
-        if self.state.channel is not None:
-            return float(np.mean(self._continuous_x()[s]))
         return float(np.mean(self.state.sum_x[s] / self.state.area[s]))
 
-    def _outlet(self) -> None:
-        """Channel: recycle the small bubbles past the outlet; note when the LB reaches it."""
-        state = self.state
-        ledger = state.channel
-        channel_mode.recycle_at_outlet(
-            state.sum_x, state.area, ledger, self.lattice.nx, self.small_bubbles
-        )
-        lb = self.large_bubble
-        if (
-            lb is not None
-            and np.isnan(ledger["lb_exit_time"])
-            and state.sum_x[lb] / state.area[lb] >= self.lattice.nx
-        ):
-            ledger["lb_exit_time"] = float(state.time)
+    # channel hooks (potts.inlet) ------------------------------------------------------------
+    def refresh_bubbles(self) -> None:
+        """Recompute the present bubbles after a nucleation or a removal."""
+        self.bubbles = np.flatnonzero(self.state.area[: self.wall_label] > 0)
+        self.small_bubbles = self.bubbles[self.bubbles != self.large_bubble]
+
+    def forget_bubble(self, label: int) -> None:
+        """Drop a removed bubble's neighbour pairs without recording changes."""
+        self._neighbours = {pair for pair in self._neighbours if label not in pair}
+
+    def set_target_area(self, label: int, area: float) -> None:
+        """Target (and drive) area of a newly nucleated bubble [pixel]."""
+        self.target_area[label] = area
+        drive = self.term("drive")
+        if drive is not None:
+            drive.force_area[label] = area
 
     def _steer(self, drive: CentreOfMassDrive) -> None:
         """PI control of f on the small bubbles' mean displacement error (pixels)."""
@@ -367,23 +384,31 @@ class PottsModel:
         """Bubble-bubble contacts (bubble-wall contacts are not neighbours)."""
         contacts = contact_counts(self.state.labels)
         if self.wall_label is not None:
-            wall = self.wall_label
-            contacts = {pair: n for pair, n in contacts.items() if wall not in pair}
+            reserved = (self.wall_label, self.medium_label)
+            contacts = {
+                pair: n
+                for pair, n in contacts.items()
+                if pair[0] not in reserved and pair[1] not in reserved
+            }
         return contacts
 
     def _update_neighbours(self) -> None:
         contacts = self._contacts()
         threshold = self.parameters.contact_to_gain
         now = self.state.time
+        flow = self.channel_flow
+        centroids = self.state.centroids() if flow is not None else None
         for pair in sorted(self._neighbours - contacts.keys()):
             self._neighbours.discard(pair)
-            self.neighbour_changes.append(NeighbourChange(now, *pair, False, *self._midpoint(pair)))
+            if flow is None or flow.records(pair, centroids):
+                change = NeighbourChange(now, *pair, False, *self._midpoint(pair))
+                self.neighbour_changes.append(change)
         for pair, count in sorted(contacts.items()):
             if count >= threshold and pair not in self._neighbours:
                 self._neighbours.add(pair)
-                self.neighbour_changes.append(
-                    NeighbourChange(now, *pair, True, *self._midpoint(pair))
-                )
+                if flow is None or flow.records(pair, centroids):
+                    change = NeighbourChange(now, *pair, True, *self._midpoint(pair))
+                    self.neighbour_changes.append(change)
 
     def _midpoint(self, pair: tuple[int, int]) -> tuple[float, float]:
         centroids = self.state.centroids()
@@ -446,11 +471,14 @@ class PottsModel:
         pressure = self.pressures()
         lb = self.large_bubble
         drive = self.term("drive")
-        foam_x = centroids[:, 0] if state.channel is None else self._continuous_x()
+        if self.channel_flow is None:
+            mean_foam = (np.mean(centroids[small, 0]), np.mean(centroids[small, 1]))
+        else:
+            mean_foam = (state.channel["tracked_x"], state.channel["tracked_y"])
         out: dict[str, Any] = {
             "time": state.time,
-            "mean_foam_x": float(np.mean(foam_x[small])),
-            "mean_foam_y": float(np.mean(centroids[small, 1])),
+            "mean_foam_x": float(mean_foam[0]),
+            "mean_foam_y": float(mean_foam[1]),
             "mean_pressure": float(np.mean(pressure[self.bubbles])),
             "pressure_std": float(np.std(pressure[self.bubbles])),
             "boundary_energy": self.boundary_energy(),
@@ -480,53 +508,10 @@ class PottsModel:
                     out[key + axis] = (out[name] - previous[name]) / elapsed
                 elif name in out:
                     out[key + axis] = 0.0
-        if state.channel is not None:
-            self._channel_sample(out, foam_x, centroids, previous, elapsed)
+        if self.channel_flow is not None:
+            out.update(self.channel_flow.sample_entries())
         self._last_sample = out
         return out
-
-    def _channel_sample(
-        self,
-        out: dict[str, Any],
-        foam_x: np.ndarray,
-        centroids: np.ndarray,
-        previous: dict[str, Any] | None,
-        elapsed: float,
-    ) -> None:
-        """Channel entries; ``mean_foam_v*`` over the small bubbles in the measurement region.
-
-        A bubble counts when it was inside :data:`potts.channel.MEASURE_REGION` at the previous
-        sample and is the same bubble now (same ``bubble_id``): bubbles re-entering at the
-        seam neither enter nor bias the mean.
-        """
-        ledger = self.state.channel
-        area = self.state.area
-        out.update(
-            recycled_total=int(ledger["recycled"]),
-            recycled_area=int(ledger["recycled_area"]),
-            bubble_area_total=int(area[self.bubbles].sum()),
-            wall_area=int(area[self.wall_label]),
-            lb_exit_time=float(ledger["lb_exit_time"]),
-            _continuous_x=foam_x.copy(),
-            _continuous_y=centroids[:, 1].copy(),
-            _bubble_id=ledger["bubble_id"].copy(),
-        )
-        if previous is None or elapsed <= 0 or "_continuous_x" not in previous:
-            return
-        small = self.small_bubbles
-        before_x = previous["_continuous_x"][small]
-        kept = channel_mode.in_measure_region(before_x, self.lattice.nx) & (
-            previous["_bubble_id"][small] == ledger["bubble_id"][small]
-        )
-        out["measured_bubbles"] = int(kept.sum())
-        if kept.any():
-            chosen = small[kept]
-            out["mean_foam_vx"] = float(
-                np.mean(foam_x[chosen] - previous["_continuous_x"][chosen]) / elapsed
-            )
-            out["mean_foam_vy"] = float(
-                np.mean(centroids[chosen, 1] - previous["_continuous_y"][chosen]) / elapsed
-            )
 
     # checkpoints -------------------------------------------------------------------------
     def checkpoint(self) -> dict[str, Any]:
@@ -541,6 +526,7 @@ class PottsModel:
             "neighbours": set(self._neighbours),
             "neighbour_changes": list(self.neighbour_changes),
             "last_sample": dict(self._last_sample) if self._last_sample else None,
+            "target_area": self.target_area.copy(),
         }
 
     def restore(self, checkpoint: dict[str, Any]) -> None:
@@ -554,3 +540,11 @@ class PottsModel:
         self._neighbours = set(checkpoint["neighbours"])
         self.neighbour_changes = list(checkpoint["neighbour_changes"])
         self._last_sample = checkpoint["last_sample"]
+        if "target_area" in checkpoint:
+            self.target_area[:] = checkpoint["target_area"]
+            if drive is not None and self.wall_label is not None:
+                for label in range(self.wall_label):
+                    if self.state.area[label] > 0:
+                        drive.force_area[label] = self.target_area[label]
+        if self.wall_label is not None:
+            self.refresh_bubbles()

@@ -76,6 +76,7 @@ class PottsState:
         lattice: Lattice,
         reference_x: np.ndarray | None = None,
         reference_y: np.ndarray | None = None,
+        n_labels: int | None = None,
     ) -> PottsState:
         """Build every cache from a labels array.
 
@@ -88,6 +89,9 @@ class PottsState:
         reference_x, reference_y : ndarray of float, shape (n,), optional
             Unwrapped positions near which each bubble's sites are placed [pixel]; by default the
             circular mean of its sites, which is right for any bubble smaller than half the box.
+        n_labels : int, optional
+            Labels ``0 .. n_labels - 1``, some of which may be absent (a channel's free bubble
+            slots: area 0, sums 0). By default every label up to the largest must be present.
         """
         labels = np.asarray(labels)
         if labels.shape != lattice.shape:
@@ -98,9 +102,9 @@ class PottsState:
         if not np.issubdtype(labels.dtype, np.integer):
             raise ValueError(f"labels dtype {labels.dtype} is not allowed: expected integers")
         labels = labels.astype(np.int32)
-        n_bubbles = int(labels.max()) + 1
+        n_bubbles = int(labels.max()) + 1 if n_labels is None else int(n_labels)
         area = np.bincount(labels.ravel(), minlength=n_bubbles).astype(np.int64)
-        if labels.min() < 0 or np.any(area == 0):
+        if labels.min() < 0 or area.size > n_bubbles or (n_labels is None and np.any(area == 0)):
             missing = np.flatnonzero(area == 0)[:5].tolist()
             raise ValueError(
                 f"labels are not allowed: expected every label 0..{n_bubbles - 1} present and none "
@@ -149,8 +153,9 @@ class PottsState:
         return int(self.area.size)
 
     def centroids(self) -> np.ndarray:
-        """Unwrapped bubble centroids, shape (n_bubbles, 2), ``(x, y)`` [pixel]."""
-        return np.stack([self.sum_x / self.area, self.sum_y / self.area], axis=1)
+        """Unwrapped bubble centroids, shape (n_bubbles, 2), ``(x, y)`` [pixel]; NaN if absent."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.stack([self.sum_x / self.area, self.sum_y / self.area], axis=1)
 
     def copy(self) -> PottsState:
         """A deep copy (arrays copied, RNG state dict copied)."""
@@ -204,8 +209,9 @@ class PottsState:
         The rebuild uses the current centroids as reference images, so the unwrapped sums must
         agree exactly, not only modulo the box.
         """
+        centroids = self.centroids()
         fresh = PottsState.from_labels(
-            self.labels, lattice, self.sum_x / self.area, self.sum_y / self.area
+            self.labels, lattice, centroids[:, 0], centroids[:, 1], n_labels=self.n_bubbles
         )
         errors = [
             name

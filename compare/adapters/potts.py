@@ -12,12 +12,16 @@ is a reverted film flicker (seen at rest too) and is not reported. A loss and a 
 distinct bubbles close in time and place are one T1 row (a, b lose contact, c, d gain it); an
 unpaired change is a row with -1 for the missing pair. ``t1_total`` counts rows.
 
-``potts.drive = "channel"`` (:mod:`potts.channel`): the periodic raster is cut to a channel by
-wall rows of ``potts.wall_thickness`` added at its y seam, so bubbles that crossed the seam are
-clipped (each piece its own bubble, target area scaled by the piece's share; slivers merged into
-a neighbour). The same steered drive moves the foam; bubbles crossing the outlet re-enter as new
-bubbles at the inlet. ``mean_foam_vx`` is measured on the bubbles in the middle half of the
-channel. When the LB reaches the outlet the measurement window ends (``window_end``, a note).
+``potts.drive = "channel"`` (:mod:`potts.channel`, Sanyal & Glazier's set-up): the periodic
+raster is cut to a channel by wall rows of ``potts.wall_thickness`` added at its y seam, so
+bubbles that crossed the seam are clipped (each piece its own bubble, target area scaled by the
+piece's share; slivers merged into a neighbour); a back wall closes the inlet end and the
+bubbles of the last ``2 sqrt(A)`` pixels become the outlet medium. The flux is driven by
+injection: a bubble of ``potts.nucleation_area`` every ``potts.nucleation_period`` MCS at the
+back wall (defaults: the small-bubble area and A / (v0 W), so the injected flux is v0 W);
+bubbles reaching the outlet are removed. ``mean_foam_vx`` is measured on the bubbles in the
+middle of the channel; it is below v0 by the foam's compression (a / A_n). When the LB reaches
+the outlet the measurement window ends (``window_end``, a note).
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from potts import PottsModel, PottsParameters
-from potts.channel import ChannelParameters, add_walls
+from potts.channel import ChannelParameters, add_walls, channel_layout
 from potts.observables import pair_t1_events
 
 from ..foam.network import FoamNetwork
@@ -42,6 +46,9 @@ __all__ = ["run_potts", "draw_labels"]
 # A loss and a gain form one T1 when at most this many MCS and small-bubble sizes apart.
 PAIRING_TIME = 50.0
 PAIRING_DISTANCE = 1.0
+
+# Free bubble slots of a channel beyond its initial bubbles.
+SPARE_SLOTS = 32
 
 TRAJECTORY_KEYS = {
     "lb_pressure": "lb_pressure",
@@ -57,7 +64,13 @@ TRAJECTORY_KEYS = {
 def _parameters(scene: Scene, target_area: np.ndarray, large_bubble: int | None, flow: bool):
     channel = None
     if scene["potts.drive"] == "channel":
-        channel = ChannelParameters(scene["potts.wall_thickness"], scene["potts.wall_energy"])
+        channel = ChannelParameters(
+            wall_thickness=scene["potts.wall_thickness"],
+            wall_energy=scene["potts.wall_energy"],
+            nucleation_area=scene["potts.nucleation_area"] or None,
+            nucleation_period=scene["potts.nucleation_period"] or None,
+            spare_slots=SPARE_SLOTS,
+        )
     return PottsParameters(
         neighbour_order=scene["potts.neighbour_order"],
         temperature=scene["potts.temperature"],
@@ -76,21 +89,34 @@ def _parameters(scene: Scene, target_area: np.ndarray, large_bubble: int | None,
 
 
 def _channel_foam(
-    labels: np.ndarray, target_area: np.ndarray, large_bubble: int | None, wall_thickness: int
+    labels: np.ndarray, target_area: np.ndarray, large_bubble: int | None, scene: Scene
 ) -> tuple[np.ndarray, np.ndarray, int | None]:
-    """Walls added at the y seam; targets of clipped pieces scaled by their share of the bubble.
+    """The channel layout; targets of clipped pieces scaled by their share of the bubble.
 
-    Returns the walled labels, the bubbles' target areas and the LB label (its largest piece).
+    Returns the labels (bubble slots, wall, medium), one target area per slot (free slots get
+    the nucleation area) and the LB label (its largest piece), None if it was lost.
     """
     original_area = np.bincount(labels.ravel(), minlength=target_area.size)
-    walled, origin = add_walls(labels, wall_thickness)
-    piece_area = np.bincount(walled.ravel(), minlength=origin.size + 1)[: origin.size]
-    targets = target_area[origin] * piece_area / original_area[origin]
-    lb = None
+    walled, origin = add_walls(labels, scene["potts.wall_thickness"])
+    lb_piece = None
     if large_bubble is not None:
         pieces = np.flatnonzero(origin == large_bubble)
-        lb = int(pieces[np.argmax(piece_area[pieces])])
-    return walled, targets, lb
+        piece_area = np.bincount(walled.ravel(), minlength=origin.size)[pieces]
+        lb_piece = int(pieces[np.argmax(piece_area)])
+    small = float(np.median(target_area))
+    nucleation_area = scene["potts.nucleation_area"] or small
+    outlet = int(np.ceil(2 * np.sqrt(nucleation_area)))
+    layout, kept = channel_layout(
+        walled, scene["potts.wall_thickness"], outlet, SPARE_SLOTS, keep=lb_piece
+    )
+    area = np.bincount(layout.ravel(), minlength=kept.size)[: kept.size]
+    source = origin[kept]
+    targets = np.full(kept.size + SPARE_SLOTS, float(nucleation_area))
+    targets[: kept.size] = target_area[source] * area / original_area[source]
+    lb = None
+    if lb_piece is not None and lb_piece in kept:
+        lb = int(np.flatnonzero(kept == lb_piece)[0])
+    return layout, targets, lb
 
 
 def run_potts(
@@ -121,16 +147,16 @@ def run_potts(
     channel = scene["potts.drive"] == "channel"
     if channel:
         n_bubbles = target_area.size
-        labels, target_area, large_bubble = _channel_foam(
-            labels, target_area, large_bubble, scene["potts.wall_thickness"]
-        )
+        labels, target_area, large_bubble = _channel_foam(labels, target_area, large_bubble, scene)
         meta["shape"] = list(labels.shape)
     notes = [f"lattice {meta['shape'][0]} x {meta['shape'][1]}, {pixels:.2f} pixels per bubble"]
     if channel:
+        in_use = int(np.count_nonzero(np.bincount(labels.ravel())[: target_area.size]))
         notes.append(
             f"channel: walls of {scene['potts.wall_thickness']} rows cut the periodic foam at its "
-            f"y seam ({n_bubbles} bubbles became {target_area.size}: crossing bubbles clipped); "
-            "bubbles leaving at the outlet re-enter as new bubbles at the inlet"
+            f"y seam (crossing bubbles clipped), a back wall closes the inlet and the outlet end "
+            f"is medium: {n_bubbles} bubbles became {in_use}; the flux is driven by injection at "
+            "the back wall, bubbles are removed at the outlet"
         )
         if large_bubble is None and network.large_bubble >= 0:
             notes.append("the large bubble was lost when the foam was cut to a channel")
@@ -196,18 +222,24 @@ def _channel_summary(
     """Channel entries of the summary; the end of the window if the LB reached the outlet."""
     first, last = samples[0], samples[-1]
     elapsed = last["time"] - first["time"]
-    width = model.lattice.ny - 2 * model.parameters.channel.wall_thickness
-    recycled_area = last["recycled_area"] - first["recycled_area"]
+    flow = model.channel_flow
+    nucleations = last["nucleations"] - first["nucleations"]
     extra.update(
-        channel_width=width,
+        channel_width=flow.width,
         wall_thickness=model.parameters.channel.wall_thickness,
-        bubbles_recycled=last["recycled_total"] - first["recycled_total"],
-        recycled_area=recycled_area,
-        # Injected area flux per unit width: v0 in plug flow.
-        injected_flux_per_width=recycled_area / (elapsed * width) if elapsed > 0 else 0.0,
+        nucleation_area=flow.nucleation_area,
+        nucleation_period=flow.nucleation_period,
+        nucleations=nucleations,
+        removals=last["removals"] - first["removals"],
+        nucleations_deferred=last["deferred"] - first["deferred"],
+        # Injected target area per MCS and unit width: v0 when nothing is deferred.
+        injected_flux_per_width=(
+            flow.nucleation_area * nucleations / (elapsed * flow.width) if elapsed > 0 else 0.0
+        ),
+        mean_bubble_area=float(np.mean([s["area_mean"] for s in samples])),
     )
-    exit_time = last["lb_exit_time"]
-    if np.isnan(exit_time):
+    exit_time = next((s["lb_exit_time"] for s in samples if not np.isnan(s["lb_exit_time"])), None)
+    if exit_time is None:
         return None
     notes.append(
         f"the large bubble reached the outlet at t = {exit_time - start_time:.0f} MCS: the "

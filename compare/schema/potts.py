@@ -30,8 +30,22 @@ POTTS = {
         "str",
         "periodic",
         choices=("periodic", "channel"),
-        doc="periodic: centre-of-mass force steered to v0 in a periodic box; channel: the same "
-        "drive between two walls, bubbles leaving at the outlet re-enter as new inlet bubbles",
+        doc="periodic: centre-of-mass force steered to v0 in a periodic box; channel: walls, "
+        "bubbles injected at the inlet (the drive) and removed at the outlet",
+    ),
+    "nucleation_area": Key(
+        "float",
+        0.0,
+        low=0.0,
+        units="pixel",
+        doc="channel: area of each injected bubble; 0 = the small-bubble area (pixels_per_bubble)",
+    ),
+    "nucleation_period": Key(
+        "float",
+        0.0,
+        low=0.0,
+        units="MCS",
+        doc="channel: MCS between injections; 0 = nucleation_area / (v0 * channel width)",
     ),
     "wall_thickness": Key(
         "int",
@@ -47,7 +61,7 @@ POTTS = {
         low=-1.0,
         high=10.0,
         units="J",
-        doc="channel: J_w per bubble-wall pair on top of J (a constant while bubbles fill it)",
+        doc="channel: J_w per bubble-wall pair on top of J (bubble-wall vs medium-wall contact)",
     ),
     "boundary_energy": Key(
         "float", 1.0, low=0.0, low_open=True, units="J", doc="J per unlike neighbour pair"

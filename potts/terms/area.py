@@ -5,6 +5,10 @@
 It plays the role of the gas compressibility; the bubble pressure is
 ``P_s = -dH/da_s = -2 lambda (a_s - A_s)`` and at temperature T the area fluctuates with
 variance ``T / (2 lambda)``.
+
+A channel's medium (``free_label``) has no area constraint: it is the outlet and inlet
+reservoir, at zero pressure. Its parameter tuple has a third entry and ``terms.compose`` picks
+:func:`area_delta_with_medium` for it, so the periodic kernel is unchanged.
 """
 
 from __future__ import annotations
@@ -28,6 +32,18 @@ def area_delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, param
     return stiffness * (gain + loss)
 
 
+@njit(cache=True, inline="always")
+def area_delta_with_medium(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
+    """As :func:`area_delta`, without the half of the copy that involves the medium."""
+    target_area, stiffness, free_label = params
+    change = 0.0
+    if new != free_label:
+        change += 2.0 * (area[new] - target_area[new]) + 1.0
+    if old != free_label:
+        change += -2.0 * (area[old] - target_area[old]) + 1.0
+    return stiffness * change
+
+
 class AreaConstraint(HamiltonianTerm):
     """Quadratic area constraint.
 
@@ -37,11 +53,15 @@ class AreaConstraint(HamiltonianTerm):
         A_s [pixel]; each > 0.
     stiffness : float
         lambda [energy / pixel^2]; > 0.
+    free_label : int or None
+        A label without constraint (a channel's medium); None: every label is constrained.
     """
 
     name = "area"
 
-    def __init__(self, target_area: np.ndarray, stiffness: float = 1.0) -> None:
+    def __init__(
+        self, target_area: np.ndarray, stiffness: float = 1.0, free_label: int | None = None
+    ) -> None:
         target_area = np.asarray(target_area, dtype=np.float64)
         if target_area.ndim != 1 or not np.all(target_area > 0):
             raise ValueError(
@@ -51,17 +71,26 @@ class AreaConstraint(HamiltonianTerm):
             raise ValueError(f"area_stiffness = {stiffness!r} is not allowed: expected > 0")
         self.target_area = target_area
         self.stiffness = float(stiffness)
+        self.free_label = None if free_label is None else int(free_label)
 
     def pressures(self, state: PottsState) -> np.ndarray:
         """Bubble pressures ``-2 lambda (a - A)``, shape (n_bubbles,) [energy / pixel]."""
-        return -2.0 * self.stiffness * (state.area - self.target_area)
+        pressure = -2.0 * self.stiffness * (state.area - self.target_area)
+        if self.free_label is not None:
+            pressure[self.free_label] = 0.0
+        return pressure
 
     def energy(self, state: PottsState, lattice: Lattice) -> float:
         area = np.bincount(state.labels.ravel(), minlength=self.target_area.size)
-        return float(self.stiffness * np.sum((area - self.target_area) ** 2))
+        penalty = (area - self.target_area) ** 2
+        if self.free_label is not None:
+            penalty[self.free_label] = 0.0
+        return float(self.stiffness * np.sum(penalty))
 
     def parameters(self) -> tuple:
+        if self.free_label is not None:
+            return (self.target_area, self.stiffness, self.free_label)
         return (self.target_area, self.stiffness)
 
     def _kernel(self) -> Callable:
-        return area_delta
+        return area_delta if self.free_label is None else area_delta_with_medium

@@ -13,6 +13,9 @@ pickles with a per-process id (every run recompiled, the cache grew); and a plai
 composition with ``if slot is not None`` branches is not inlined (``inline="always"`` defeats the
 pruning), which halved the attempt rate.
 
+The area slot has two kernels: a parameter tuple of three (a channel's medium label last) selects
+``area_delta_with_medium``, by type too.
+
 To add a term: add its name to ``SLOTS``, its kernel to ``_KERNELS``, one argument here and one
 ``params[k]`` where ``metropolis_sweep`` calls this function.
 """
@@ -22,13 +25,16 @@ from __future__ import annotations
 from numba import njit, types
 from numba.extending import overload
 
-from .area import area_delta
+from .area import area_delta, area_delta_with_medium
 from .boundary import boundary_delta
 from .drive import drive_delta
 from .wall import wall_delta
 
 SLOTS = ("boundary", "area", "drive", "wall")
 _KERNELS = (boundary_delta, area_delta, drive_delta, wall_delta)
+# The area slot's kernel when the parameters name a medium (held in a tuple so that the plain
+# version reaches it through ``.py_func`` only, like the others).
+_MEDIUM_AREA = (area_delta_with_medium,)
 
 
 @njit(inline="always")
@@ -41,7 +47,10 @@ def composed_delta(
 ):
     """Sum of the deltas of the filled slots (plain-Python version, used by the reference)."""
     total = 0.0
-    for kernel, params in zip(_KERNELS, (boundary, area_term, drive, wall), strict=True):
+    for slot, params in enumerate((boundary, area_term, drive, wall)):
+        kernel = _KERNELS[slot]
+        if slot == 1 and params is not None and len(params) == 3:
+            kernel = _MEDIUM_AREA[0]
         if params is not None:
             total += kernel.py_func(
                 labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params
@@ -57,6 +66,8 @@ def _composed_delta_for_types(
         _absent if isinstance(slot, (types.NoneType, types.Omitted)) else kernel
         for slot, kernel in zip((boundary, area_term, drive, wall), _KERNELS, strict=True)
     )
+    if isinstance(area_term, types.BaseTuple) and len(area_term) == 3:
+        second = area_delta_with_medium
 
     def implementation(
         labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive, wall

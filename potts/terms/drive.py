@@ -72,11 +72,13 @@ class CentreOfMassDrive(HamiltonianTerm):
     def energy(self, state: PottsState, lattice: Lattice) -> float:
         labels = state.labels
         n = self.force_area.size
-        reference = state.sum_x / state.area
+        reference = state.centroids()[:, 0]  # NaN for free slots: no site looks it up
         xx = np.broadcast_to(np.arange(lattice.nx), labels.shape)
         images = nearest_image(xx, reference[labels], lattice.nx)
         area = np.bincount(labels.ravel(), minlength=n)
-        centroid_x = np.bincount(labels.ravel(), images.ravel(), n) / area
+        sums = np.bincount(labels.ravel(), images.ravel(), n)
+        # A channel's free slots (area 0) have no centroid and no energy.
+        centroid_x = np.divide(sums, area, out=np.zeros(n), where=area > 0)
         return float(-np.sum(self.force_x * centroid_x))
 
     def parameters(self) -> tuple:

@@ -8,11 +8,9 @@ site or copy the wall label into a bubble costs +inf, so Metropolis refuses it a
 temperature (``exp(-inf) = 0``) and the wall sites never change.
 
 The boundary term already counts a bubble-wall pair as an unlike pair (cost J), so a bubble-wall
-contact costs J + J_w in total. While the bubbles fill the channel (the channel mode has no
-medium), n_bw is a constant of motion: a copy between two bubbles next to the wall keeps both
-sites bubbles, so the kernel's finite part is exactly zero and J_w only shifts H by a constant.
-It is kept as its own term for a future medium (or wetting contrast) and so that the freeze has
-one owner.
+contact costs J + J_w and a medium-wall contact J: J_w is the wetting contrast between the foam
+and the outlet medium. n_bw changes only in copies between a bubble and the medium (a copy
+between two bubbles keeps both sites bubbles), so the kernel loops over the stencil only then.
 """
 
 from __future__ import annotations
@@ -29,13 +27,19 @@ from .base import HamiltonianTerm
 
 @njit(cache=True, inline="always")
 def wall_delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
-    """+inf for a copy that involves the wall label; otherwise J_w * (change of n_bw) = 0."""
-    wall_label, coupling = params
+    """+inf for a copy that involves the wall label; otherwise J_w * (change of n_bw)."""
+    wall_label, medium_label, coupling, stencil_dy, stencil_dx = params
     if old == wall_label or new == wall_label:
         return np.inf
-    # Both labels are bubbles: every wall neighbour of (y, x) is a bubble-wall pair before and
-    # after the copy, so n_bw does not change.
-    return 0.0 * coupling
+    if old != medium_label and new != medium_label:
+        return 0.0  # bubble to bubble: every wall neighbour stays a bubble-wall pair
+    walls = 0
+    for k in range(stencil_dy.size):
+        if labels[wrap_y[y + stencil_dy[k] + 3], wrap_x[x + stencil_dx[k] + 3]] == wall_label:
+            walls += 1
+    # The site turns from medium into bubble (+1 per wall neighbour) or back (-1).
+    sign = 1.0 if old == medium_label else -1.0
+    return coupling * sign * walls
 
 
 class WallEnergy(HamiltonianTerm):
@@ -47,6 +51,8 @@ class WallEnergy(HamiltonianTerm):
         The wall sites; their label is ``wall_label`` and stays so.
     wall_label : int
         The reserved label of the walls.
+    medium_label : int
+        The channel's medium (not a bubble: no J_w with the wall).
     coupling : float
         J_w [J] per bubble-wall pair, added to the boundary term's J; any finite value.
     lattice : Lattice
@@ -56,12 +62,18 @@ class WallEnergy(HamiltonianTerm):
     name = "wall"
 
     def __init__(
-        self, wall_mask: np.ndarray, wall_label: int, coupling: float, lattice: Lattice
+        self,
+        wall_mask: np.ndarray,
+        wall_label: int,
+        medium_label: int,
+        coupling: float,
+        lattice: Lattice,
     ) -> None:
         if not np.isfinite(coupling):
             raise ValueError(f"wall_energy = {coupling!r} is not allowed: expected a finite number")
         self.wall_mask = np.asarray(wall_mask, dtype=bool).copy()
         self.wall_label = int(wall_label)
+        self.medium_label = int(medium_label)
         self.coupling = float(coupling)
         self.lattice = lattice
 
@@ -70,15 +82,23 @@ class WallEnergy(HamiltonianTerm):
         is_wall = labels == self.wall_label
         if not np.array_equal(is_wall, self.wall_mask):
             return float("inf")
+        is_bubble = ~is_wall & (labels != self.medium_label)
         ordered_pairs = 0
         for dy, dx in lattice.stencil:
             shifted = np.roll(is_wall, (-dy, -dx), axis=(0, 1))
             # Ordered pairs (bubble site, wall neighbour); each unordered pair is counted once.
-            ordered_pairs += int(np.count_nonzero(~is_wall & shifted))
+            ordered_pairs += int(np.count_nonzero(is_bubble & shifted))
         return self.coupling * ordered_pairs
 
     def parameters(self) -> tuple:
-        return (self.wall_label, self.coupling)
+        stencil = self.lattice.stencil
+        return (
+            self.wall_label,
+            self.medium_label,
+            self.coupling,
+            stencil[:, 0].copy(),
+            stencil[:, 1].copy(),
+        )
 
     def _kernel(self) -> Callable:
         return wall_delta

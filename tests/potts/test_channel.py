@@ -1,9 +1,10 @@
-"""Channel mode (issue 3, acceptance 1, 6, 7, 10 for the channel): walls, outlet -> inlet.
+"""Channel mode (issue 3, acceptance 1, 6, 7, 10 for the channel): walls, inlet, outlet.
 
-One driven channel run (module fixture, ~1 s) serves the bookkeeping, wall, connectivity and flux
-tests: a 12 x 6 hexagonal foam of 64-pixel bubbles cut by 2-row walls (45 x 103 channel), T = 1,
-order 4, v0 = 0.05 pixel/MCS for 2400 MCS, so the foam travels ~1.2 channel lengths and every
-bubble crosses the outlet at least once.
+One driven channel run (module fixture, ~2 s) serves the bookkeeping, wall, connectivity and flux
+tests: a 16 x 6 hexagonal foam of 64-pixel bubbles cut to a channel (49 x 138 sites, W = 45,
+2-row side walls, 3-column back wall, outlet medium over the last 16 columns), T = 1, order 4,
+lambda = 1, injection of a 67-pixel bubble every 29.8 MCS (v0 = 0.05 pixel/MCS) for 3000 MCS:
+~100 nucleations and ~100 removals.
 """
 
 import numpy as np
@@ -13,7 +14,7 @@ from compare import api
 from compare.cli import main
 from compare.result import REQUIRED_TRAJECTORY, T1_COLUMNS
 from potts import PottsModel, PottsParameters
-from potts.channel import MEASURE_REGION, ChannelParameters, add_walls, wall_mask
+from potts.channel import BACK_WALL, ChannelParameters, add_walls, channel_layout, wall_mask
 from potts.lattice import RING, Lattice
 from potts.observables import component_count
 from potts.state import PottsState
@@ -28,19 +29,27 @@ WALL = 2
 V0 = 0.05
 
 
-def _channel_labels(columns=12, rows=6, pixels=64.0):
-    return add_walls(hexagonal_foam(columns, rows, pixels), WALL)[0]
+def _channel_labels(columns=16, rows=6, pixels=64.0, outlet=16, keep_origin=None):
+    """Layout labels of a hexagonal foam cut to a channel; also the slot of ``keep_origin``."""
+    walled, origin = add_walls(hexagonal_foam(columns, rows, pixels), WALL)
+    keep = None if keep_origin is None else int(np.flatnonzero(origin == keep_origin)[0])
+    labels, kept = channel_layout(walled, WALL, outlet, spare_slots=16, keep=keep)
+    slot = None if keep is None else int(np.flatnonzero(kept == keep)[0])
+    return labels, slot
+
+
+def _parameters(v0=V0, **channel):
+    return PottsParameters(
+        temperature=1.0, flow_velocity=v0, channel=ChannelParameters(WALL, **channel)
+    )
 
 
 @pytest.fixture(scope="module")
 def driven():
     """A driven channel run with a record of every sample and of the wall at each sample."""
-    labels = _channel_labels()
-    parameters = PottsParameters(
-        temperature=1.0, flow_velocity=V0, mobility_estimate=0.3, channel=ChannelParameters(WALL)
-    )
-    model = PottsModel(labels, parameters, seed=3)
-    initial_area = int(model.state.area[model.bubbles].sum())
+    labels, _ = _channel_labels()
+    model = PottsModel(labels, _parameters(), seed=3)
+    first = model.sample()
     walls_intact = []
 
     def check(sample):
@@ -48,8 +57,8 @@ def driven():
             np.array_equal(model.state.labels == model.wall_label, wall_mask(labels.shape, WALL))
         )
 
-    samples = model.run(2400, sample_every=10, on_sample=check)
-    return model, samples, initial_area, walls_intact
+    samples = model.run(3000, sample_every=10, on_sample=check)
+    return model, [first, *samples], walls_intact
 
 
 def test_add_walls_clips_bubbles_and_keeps_every_site():
@@ -58,7 +67,9 @@ def test_add_walls_clips_bubbles_and_keeps_every_site():
     ny, nx = foam.shape
     assert labels.shape == (ny + 2 * WALL, nx)
     wall = labels.max()
-    assert np.array_equal(labels == wall, wall_mask(labels.shape, WALL))
+    rows = np.zeros(labels.shape, dtype=bool)
+    rows[:WALL] = rows[-WALL:] = True
+    assert np.array_equal(labels == wall, rows)
     assert np.array_equal(np.unique(labels), np.arange(wall + 1))  # every label used
     assert origin.size == wall
     # Every bubble is one piece; clipped slivers were merged (the smallest is > 1/4 median).
@@ -67,21 +78,34 @@ def test_add_walls_clips_bubbles_and_keeps_every_site():
     assert area.min() > 0.25 * np.median(area)
 
 
-@pytest.mark.parametrize("names", [("wall",), ("boundary", "area", "drive", "wall")])
-def test_wall_delta_equals_energy_difference(names):
-    labels = _channel_labels(8, 4, 40.0)
+def test_channel_layout_has_walls_medium_and_free_slots():
+    labels, _ = _channel_labels()
+    ny, nx = labels.shape
+    medium, wall = int(labels.max()), int(labels.max()) - 1
+    assert np.array_equal(labels == wall, wall_mask(labels.shape, WALL))
+    columns = np.nonzero(labels == medium)[1]
+    assert columns.min() >= nx - 16 - 8  # only bubbles centred past x_out (+ clipped parts)
+    area = np.bincount(labels.ravel(), minlength=medium + 1)
+    assert np.count_nonzero(area[:wall] == 0) == 16  # the free slots
+    assert all(component_count(labels, s) == 1 for s in np.flatnonzero(area[:wall]))
+
+
+@pytest.mark.parametrize("names", [("wall",), ("area",), ("boundary", "area", "drive", "wall")])
+def test_wall_and_medium_deltas_equal_energy_differences(names):
+    labels, _ = _channel_labels(8, 4, 40.0, outlet=10)
     lattice = Lattice(*labels.shape, 4)
-    state = PottsState.from_labels(labels, lattice)
-    wall = int(labels.max())
+    n = int(labels.max()) + 1
+    state = PottsState.from_labels(labels, lattice, n_labels=n)
+    medium, wall = n - 1, n - 2
     target = state.area * 1.1 + 3.0
     target[wall] = state.area[wall]
     force_area = target.copy()
-    force_area[wall] = 0.0
+    force_area[[wall, medium]] = 0.0
     every = {
         "boundary": BoundaryEnergy(lattice, 1.3),
-        "area": AreaConstraint(target, 0.7),
+        "area": AreaConstraint(target, 0.7, free_label=medium),
         "drive": CentreOfMassDrive(force_area, 0.37, lattice.nx),
-        "wall": WallEnergy(labels == wall, wall, 0.45, lattice),
+        "wall": WallEnergy(labels == wall, wall, medium, 0.45, lattice),
     }
     Sweep(lattice, list(every.values()), temperature=4.0).run(
         state, np.random.default_rng(1), duration=10.0
@@ -90,8 +114,8 @@ def test_wall_delta_equals_energy_difference(names):
     slots = tuple(next((t.parameters() for t in terms if t.name == s), None) for s in SLOTS)
     args = (state.labels, state.area, state.sum_x, state.sum_y, lattice.wrap_y, lattice.wrap_x)
     rng = np.random.default_rng(2)
-    worst, wall_copies, bubble_copies = 0.0, 0, 0
-    while bubble_copies < 300:
+    worst, wall_copies, medium_copies, made = 0.0, 0, 0, 0
+    while made < 400:
         site = state.boundary_sites[rng.integers(state.n_boundary)]
         y, x = divmod(int(site), lattice.nx)
         dy, dx = RING[rng.integers(8)]
@@ -100,15 +124,17 @@ def test_wall_delta_equals_energy_difference(names):
         if new == old or state.area[old] == 1:
             continue
         kernel = compiled_delta(*args, y, x, old, new, slots)
-        assert kernel == composed_delta(*args, y, x, old, new, *slots)  # plain-Python twin
+        assert kernel == pytest.approx(composed_delta(*args, y, x, old, new, *slots), abs=1e-12)
         if wall in (old, new):
             # A wall site overwritten, or the wall copied into a bubble: H = +inf after.
             trial = state.copy()
             trial.labels[y, x] = new
-            assert kernel == np.inf
-            assert sum(t.energy(trial, lattice) for t in terms) == np.inf
+            if "wall" in names:
+                assert kernel == np.inf
+                assert sum(t.energy(trial, lattice) for t in terms) == np.inf
             wall_copies += 1
             continue
+        medium_copies += medium in (old, new)
         before = sum(t.energy(state, lattice) for t in terms)
         state.n_boundary = apply_copy.py_func(
             state.labels,
@@ -133,93 +159,95 @@ def test_wall_delta_equals_energy_difference(names):
         )
         after = sum(t.energy(state, lattice) for t in terms)
         worst = max(worst, abs(kernel - (after - before)) / (1.0 + abs(after - before)))
-        bubble_copies += 1
+        made += 1
     assert worst < 1e-9
-    assert wall_copies > 20
-    # J_w = 0.45 per bubble-wall pair: n_bw = (wall rows facing bubbles) x nx x pairs per site.
-    assert every["wall"].energy(state, lattice) > 0
+    assert wall_copies > 20 and medium_copies > 20  # both special cases were exercised
+    assert state.consistency_errors(lattice) == []
 
 
 def test_area_balance_is_exact_at_every_sample(driven):
-    model, samples, initial_area, _ = driven
+    model, samples, _ = driven
     n_sites = model.lattice.n_sites
-    assert samples[-1]["recycled_total"] > 1.1 * model.small_bubbles.size  # 84 of 72
+    first, last = samples[0], samples[-1]
+    assert last["nucleations"] > 90 and last["removals"] > 90  # many events
     for sample in samples:
-        # Removed area = injected area at each event (the same sites): integers, exact.
-        assert sample["bubble_area_total"] + sample["wall_area"] == n_sites
-        assert sample["bubble_area_total"] == initial_area
-    assert samples[-1]["recycled_area"] > 1.1 * initial_area
+        # Integers, exact: every site is a bubble's, the medium's or the wall's ...
+        assert sample["bubble_area_total"] + sample["medium_area"] + sample["wall_area"] == n_sites
+        # ... and the bubbles' area changes only by removals and by copies with the medium.
+        change = sample["bubble_area_total"] - first["bubble_area_total"]
+        assert change == -(sample["removed_area"] + sample["drained_area"])
+    # On average the foam takes from the outlet reservoir what is injected (measured 6198 of
+    # 6700 pixels here: the rest is the compression of the foam pushing out, P ~ 10 J/pixel,
+    # and the bubbles still growing near the inlet).
+    assert -last["drained_area"] == pytest.approx(last["injected_area"], rel=0.15)
     assert model.state.consistency_errors(model.lattice) == []
 
 
 def test_walls_never_change_and_no_bubble_reaches_across(driven):
-    model, _, _, walls_intact = driven
-    assert len(walls_intact) == 240 and all(walls_intact)
+    model, _, walls_intact = driven
+    assert len(walls_intact) == 300 and all(walls_intact)
     labels = model.state.labels
+    ny, nx = labels.shape
     wall = model.wall_label
-    ny = model.lattice.ny
-    # Every stencil pair that wraps across y = 0 joins two wall sites: periodic in y is off.
+    # Every stencil pair that wraps across y = 0 or x = 0 has a wall site: no periodicity.
+    rows, columns = np.mgrid[0:ny, 0:nx]
     for dy, dx in model.lattice.stencil:
-        if dy == 0:
-            continue
-        rows = np.arange(ny)
-        wrapping = rows[(rows + dy < 0) | (rows + dy >= ny)]
+        wrapping = (rows + dy < 0) | (rows + dy >= ny) | (columns + dx < 0) | (columns + dx >= nx)
         first = labels[wrapping]
         second = np.roll(labels, (-dy, -dx), axis=(0, 1))[wrapping]
         assert np.all((first == wall) | (second == wall))
-    assert all(wall not in pair for pair in model._neighbours)
+    reserved = {model.wall_label, model.medium_label}
+    assert all(not reserved & set(pair) for pair in model._neighbours)
 
 
-def test_bubbles_stay_connected(driven):
-    model, _, _, _ = driven
+def test_bubbles_stay_connected_and_identities_are_unique(driven):
+    model, _, _ = driven
     labels = model.state.labels
     assert max(component_count(labels, s) for s in model.bubbles) == 1
+    ids = model.state.channel["bubble_id"][model.bubbles]
+    assert len(set(ids.tolist())) == ids.size and ids.max() >= model.state.n_bubbles  # reused
+    assert np.all(model.state.channel["bubble_id"][model.state.area == 0] == -1)
 
 
-def test_middle_velocity_matches_injected_flux_per_width(driven):
-    model, samples, _, _ = driven
-    width = model.lattice.ny - 2 * WALL
+def test_middle_velocity_matches_the_bubble_flux(driven):
+    model, samples, _ = driven
+    flow = model.channel_flow
     steady = samples[len(samples) // 4 :]
     velocity = np.mean([s["mean_foam_vx"] for s in steady])
     elapsed = steady[-1]["time"] - steady[0]["time"]
-    flux = (steady[-1]["recycled_area"] - steady[0]["recycled_area"]) / elapsed
-    # Plug flow: the area crossing the outlet per MCS is v W. Measured (this seed): v = 0.0500,
-    # Q / W = 0.0503 from 63 crossings after the first quarter. The tolerance is the
-    # discreteness of Q: one 64-pixel bubble more or less in 63 crossings is 1.6 %, and the
-    # bubbles' positions along x are not uniform at the scale of one bubble (rows of a foam).
-    assert flux / width == pytest.approx(velocity, rel=0.06)
-    assert velocity == pytest.approx(V0, rel=0.05)
-    assert min(s.get("measured_bubbles", 99) for s in steady) >= 0.3 * model.small_bubbles.size
-    assert MEASURE_REGION == (0.25, 0.75)
+    area = np.nanmean([s["middle_area_mean"] for s in steady])
+    # Bubble balance of a plug flow: v W = (bubbles per MCS through the middle) x (their area
+    # there). Bubbles enter at the nucleation rate and leave at the removal rate; the two differ
+    # while the bubble count still relaxes (93 -> 87 here), so v W / a must lie between them.
+    # Measured (this seed): v = 0.0470; a = 60.1 pixels; 75 nucleations and 81 removals in
+    # 2250 MCS give 0.0445 and 0.0481.
+    rates = [
+        (steady[-1][key] - steady[0][key]) / elapsed * area / flow.width
+        for key in ("nucleations", "removals")
+    ]
+    assert 0.97 * min(rates) <= velocity <= 1.03 * max(rates)
+    # The injected target flux A_n / period / W is v0; the foam moves a little slower where it
+    # is compressed by the pressure that pushes it out (a / A_n = 0.90 in the middle).
+    assert velocity == pytest.approx(V0, rel=0.12)
+    # A refused seed (it would split a donor) waits one MCS: 16 waits for 100 nucleations.
+    assert steady[-1]["deferred"] < 0.25 * steady[-1]["nucleations"]
 
 
-def test_recycling_is_not_a_neighbour_change_and_keeps_positions_continuous():
-    labels = _channel_labels(8, 4, 40.0)
-    model = PottsModel(labels, PottsParameters(temperature=1.0, channel=ChannelParameters(WALL)))
-    model.run(20, sample_every=10)
-    changes, neighbours = len(model.neighbour_changes), set(model._neighbours)
-    state = model.state
-    label = int(model.small_bubbles[3])
-    continuous = model._continuous_x()[label]
-    # Move the bubble one channel length downstream (an equally valid unwrapped image).
-    state.sum_x[label] += model.lattice.nx * state.area[label]
-    model._outlet()
-    assert state.channel["bubble_id"][label] == state.n_bubbles  # a new bubble
-    assert state.channel["recycled"] == 1 and state.channel["recycled_area"] == state.area[label]
-    assert model._continuous_x()[label] == pytest.approx(continuous + model.lattice.nx)
-    model.sample()
-    assert len(model.neighbour_changes) == changes and model._neighbours == neighbours
-    assert state.consistency_errors(model.lattice) == []
+def test_neighbour_changes_are_recorded_between_inlet_and_outlet_only(driven):
+    model, _, _ = driven
+    flow = model.channel_flow
+    changes = model.neighbour_changes
+    assert len(changes) > 20
+    x = np.array([c.x for c in changes])
+    # A nucleation or a removal makes and breaks contacts: not T1s, not recorded.
+    assert np.all((x >= BACK_WALL + flow.inlet_width) & (x < flow.outlet_x))
 
 
 def test_checkpoint_and_save_load_resume_bit_identically(tmp_path):
-    labels = _channel_labels(8, 4, 40.0)
-    parameters = PottsParameters(
-        temperature=1.0, flow_velocity=0.1, mobility_estimate=0.3, channel=ChannelParameters(WALL)
-    )
-    model = PottsModel(labels, parameters, seed=5)
+    labels, _ = _channel_labels(8, 4, 40.0, outlet=10)
+    model = PottsModel(labels, _parameters(0.1), seed=5)
     model.run(300, sample_every=10)
-    assert model.state.channel["recycled"] > 0
+    assert model.state.channel["nucleations"] > 0 and model.state.channel["removals"] > 0
     saved = model.checkpoint()
     saved["state"].save(tmp_path / "state.npz")
     first = model.run(300, sample_every=10)
@@ -236,23 +264,21 @@ def test_checkpoint_and_save_load_resume_bit_identically(tmp_path):
     assert np.array_equal(loaded.labels, saved["state"].labels)
 
 
-def test_large_bubble_is_never_recycled_and_its_exit_is_recorded():
-    foam = merge_bubbles(hexagonal_foam(12, 6, 40.0), (70.0, 18.0), 7)
-    labels, origin = add_walls(foam, WALL)
-    lb = int(np.flatnonzero(origin == 0)[0])
+def test_large_bubble_is_never_removed_and_its_exit_is_recorded():
+    foam = merge_bubbles(hexagonal_foam(16, 6, 40.0), (80.0, 18.0), 7)
+    walled, origin = add_walls(foam, WALL)
+    keep = int(np.flatnonzero(origin == 0)[0])
+    labels, kept = channel_layout(walled, WALL, 12, spare_slots=16, keep=keep)
+    lb = int(np.flatnonzero(kept == keep)[0])
     parameters = PottsParameters(
-        temperature=1.0,
-        flow_velocity=0.1,
-        mobility_estimate=0.3,
-        large_bubble=lb,
-        channel=ChannelParameters(WALL),
+        temperature=1.0, flow_velocity=0.1, large_bubble=lb, channel=ChannelParameters(WALL)
     )
     model = PottsModel(labels, parameters, seed=2)
-    model.run(500, sample_every=50)
+    model.run(600, sample_every=50)
     ledger = model.state.channel
     assert ledger["lb_exit_time"] > 0
-    assert ledger["shift_x"][lb] == 0 and ledger["bubble_id"][lb] == lb
-    assert model.state.sum_x[lb] / model.state.area[lb] > model.lattice.nx
+    assert ledger["bubble_id"][lb] == lb and model.state.area[lb] > 0
+    assert model.state.sum_x[lb] / model.state.area[lb] >= model.channel_flow.outlet_x
 
 
 CHANNEL = [
@@ -271,20 +297,24 @@ def test_channel_through_the_api_gives_a_valid_model_run():
     assert set(REQUIRED_TRAJECTORY) <= set(run.trajectory.columns)
     assert list(run.t1_events.columns) == list(T1_COLUMNS)
     extra = run.summary_extra
-    assert extra["bubbles_recycled"] > 0 and extra["channel_width"] == 64 - 2 * 2
-    # The feedback holds the middle of the channel at v0 = 0.03 pixel/MCS; the injected flux
-    # per width agrees within the discreteness of 600 MCS (~10 crossings of 64 pixels).
+    assert extra["nucleations"] > 5 and extra["removals"] > 0
+    # The raster's rows, the side walls added outside them.
+    assert extra["channel_width"] == extra["lattice_shape"][0] - 2 * 2
+    # Injection of one 64-pixel bubble every 64 / (0.03 x 64) = 33 MCS: v0 = 0.03 pixel/MCS;
+    # the middle of the channel follows within the compression and the short run's noise.
     velocity = run.trajectory["mean_foam_vx"].iloc[10:].mean()
-    assert velocity == pytest.approx(0.03, rel=0.15)
-    assert extra["injected_flux_per_width"] == pytest.approx(0.03, rel=0.3)
+    assert velocity == pytest.approx(0.03, rel=0.2)
+    assert extra["injected_flux_per_width"] == pytest.approx(0.03, rel=0.1)
     state = run.state["state"]
     assert state.area.sum() == state.labels.size
     assert any("channel" in note for note in run.notes)
 
 
 def test_lb_at_the_outlet_ends_the_window():
-    run = api.run("quick", "potts", [*CHANNEL, "large_bubble.position=[0.92, 0.5]"]).model_run
-    assert run.window_end is not None and 0 < run.window_end < 600
+    overrides = [*CHANNEL, "large_bubble.position=[0.7, 0.5]", "run.duration=900"]
+    run = api.run("quick", "potts", overrides).model_run
+    assert run.summary_extra["large_bubble_label"] is not None
+    assert run.window_end is not None and 0 < run.window_end < 900
     assert any("outlet" in note for note in run.notes)
 
 
@@ -294,6 +324,7 @@ def test_lb_at_the_outlet_ends_the_window():
         ("potts.wall_thickness=1", "potts.wall_thickness"),
         ("potts.wall_energy=50", "potts.wall_energy"),
         ("potts.drive='pipe'", "potts.drive"),
+        ("potts.nucleation_area=-5", "potts.nucleation_area"),
     ],
 )
 def test_bad_channel_keys_exit_2_naming_the_key(tmp_path, capsys, override, key):
