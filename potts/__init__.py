@@ -31,23 +31,36 @@ Design
 ``observables``
     Contacts between bubbles, periodic-aware connected pieces, bubble shapes.
 
-Not yet built: walls and the channel mode (inlet nucleation, outlet removal; ``drive =
-"channel"``).
+``channel``, ``inlet``
+    The channel mode (``PottsParameters.channel``; Sanyal & Glazier's set-up): side and back
+    walls of one frozen label (``terms.wall``: J_w per bubble-wall pair, +inf for any copy that
+    would move a wall), an outlet medium without area constraint, bubbles nucleated at the
+    back wall every ``nucleation_period`` MCS (the injection drives the flux: A_n / period =
+    v0 W) and removed when they reach the outlet; an exact integer ledger of the sites, bubble
+    identities for reused label slots, the flow measured in the middle of the channel.
 
 Units: lengths in pixels, time in MCS, energies in units of the boundary energy J (T too).
 ``potts`` imports neither ``vertex`` nor ``compare``: it takes a labels array and numbers.
 """
 
+from .channel import ChannelParameters, add_walls, channel_layout
 from .lattice import Lattice, neighbour_stencil
 from .model import NeighbourChange, PottsModel, PottsParameters
 from .state import PottsState
 from .sweep import Sweep
-from .terms import AreaConstraint, BoundaryEnergy, CentreOfMassDrive, HamiltonianTerm
+from .terms import (
+    AreaConstraint,
+    BoundaryEnergy,
+    CentreOfMassDrive,
+    HamiltonianTerm,
+    WallEnergy,
+)
 
 __all__ = [
     "AreaConstraint",
     "BoundaryEnergy",
     "CentreOfMassDrive",
+    "ChannelParameters",
     "HamiltonianTerm",
     "Lattice",
     "NeighbourChange",
@@ -55,5 +68,8 @@ __all__ = [
     "PottsParameters",
     "PottsState",
     "Sweep",
+    "WallEnergy",
+    "add_walls",
+    "channel_layout",
     "neighbour_stencil",
 ]

@@ -207,7 +207,9 @@ def run_potts(
         window_end=window_end,
         notes=notes,
         summary_extra=extra,
-        draw=lambda ax: draw_labels(ax, state.labels, large_bubble, model.wall_label),
+        draw=lambda ax: draw_labels(
+            ax, state.labels, large_bubble, model.wall_label, model.medium_label
+        ),
         state=model.checkpoint(),
     )
 
@@ -299,9 +301,16 @@ def _t1_table(model: PottsModel, start_time: float, flicker_time: float) -> pd.D
 
 
 def draw_labels(
-    ax: Any, labels: np.ndarray, large_bubble: int | None, wall_label: int | None = None
+    ax: Any,
+    labels: np.ndarray,
+    large_bubble: int | None,
+    wall_label: int | None = None,
+    medium_label: int | None = None,
 ) -> None:
-    """Draw the lattice, one pastel colour per bubble, the LB in red, films and walls dark."""
+    """Draw the lattice: a pastel colour per bubble, the LB red, films and walls dark, medium blue.
+
+    The walls and the medium exist in the channel mode only.
+    """
     rng = np.random.default_rng(0)
     colours = 0.55 + 0.45 * rng.random((int(labels.max()) + 1, 3))
     image = colours[labels]
@@ -311,6 +320,8 @@ def draw_labels(
     image[films] *= 0.35
     if wall_label is not None:
         image[labels == wall_label] = (0.25, 0.25, 0.25)
+    if medium_label is not None:
+        image[labels == medium_label] = (0.55, 0.7, 0.9)
     ax.imshow(image, origin="lower", interpolation="nearest")
     ax.set_xlabel("x [pixel]")
     ax.set_ylabel("y [pixel]")
