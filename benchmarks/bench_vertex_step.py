@@ -12,6 +12,7 @@ linear friction).
 
 from __future__ import annotations
 
+import argparse
 import os
 import platform
 import time
@@ -78,12 +79,15 @@ def time_numpy(mesh: Mesh, steps: int) -> float:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="skip the 1e5-bubble foam")
+    sizes = SIZES[:2] if parser.parse_args().quick else SIZES
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs")
     print(f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'unset')} (kernels are serial)")
     header = "bubbles  vertices  numba v-steps/s  numpy v-steps/s  ratio  T1s  bytes/vertex"
     print(header)
     absent = {}
-    for nx, ny, steps, numpy_steps in SIZES:
+    for nx, ny, steps, numpy_steps in sizes:
         mesh = foam(nx, ny)
         fast, flips = time_fast(mesh, steps, PlateFriction(), T1Settings(EPSILON), 0.5)
         slow = time_numpy(mesh, numpy_steps)
