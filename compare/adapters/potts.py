@@ -39,7 +39,7 @@ from potts.observables import pair_t1_events
 from ..foam.network import FoamNetwork
 from ..foam.raster import rasterise
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
-from ..scene import Scene
+from ..scene import Scene, SceneError
 
 __all__ = ["run_potts", "draw_labels"]
 
@@ -119,6 +119,19 @@ def _channel_foam(
     return layout, targets, lb
 
 
+def _model(labels: np.ndarray, parameters: PottsParameters, rng: np.random.Generator):
+    """The model; a channel that cannot be built from this foam is bad input (a SceneError)."""
+    try:
+        return PottsModel(labels, parameters, rng)
+    except ValueError as error:
+        if parameters.channel is None:
+            raise
+        raise SceneError(
+            f"potts.drive = 'channel' is not allowed for this foam (foam.nx, foam.ny, "
+            f"potts.wall_thickness): {error}"
+        ) from error
+
+
 def run_potts(
     scene: Scene,
     network: FoamNetwork,
@@ -166,12 +179,12 @@ def run_potts(
     rng = np.random.default_rng(scene["foam.seed"])
     extra: dict[str, Any] = {"lattice_shape": meta["shape"], "pixels_per_bubble": pixels}
     if scene["run.relax"] and scene["potts.relax_mcs"] > 0:
-        relaxing = PottsModel(labels, _parameters(scene, target_area, large_bubble, False), rng)
+        relaxing = _model(labels, _parameters(scene, target_area, large_bubble, False), rng)
         relaxing.run(scene["potts.relax_mcs"], sample_every=None)
         labels = relaxing.state.labels
         extra["relax_mcs"] = scene["potts.relax_mcs"]
     has_flow = scene.has("effects.flow")
-    model = PottsModel(labels, _parameters(scene, target_area, large_bubble, has_flow), rng)
+    model = _model(labels, _parameters(scene, target_area, large_bubble, has_flow), rng)
     duration = max(1, round(scene["run.duration"]))
     sample_every = max(1, round(duration / scene["run.samples"]))
 

@@ -305,6 +305,8 @@ def test_channel_through_the_api_gives_a_valid_model_run():
     velocity = run.trajectory["mean_foam_vx"].iloc[10:].mean()
     assert velocity == pytest.approx(0.03, rel=0.2)
     assert extra["injected_flux_per_width"] == pytest.approx(0.03, rel=0.1)
+    # Only listed effects run: the injection drives the channel, no centre-of-mass drive.
+    assert extra["terms"] == ["boundary", "area", "wall"]
     state = run.state["state"]
     assert state.area.sum() == state.labels.size
     assert any("channel" in note for note in run.notes)
@@ -325,6 +327,8 @@ def test_lb_at_the_outlet_ends_the_window():
         ("potts.wall_energy=50", "potts.wall_energy"),
         ("potts.drive='pipe'", "potts.drive"),
         ("potts.nucleation_area=-5", "potts.nucleation_area"),
+        # Inlet and outlet zones of 2 sqrt(A) each need a channel > 4 bubbles long.
+        ("foam.nx=4", "potts.drive"),
     ],
 )
 def test_bad_channel_keys_exit_2_naming_the_key(tmp_path, capsys, override, key):
