@@ -17,6 +17,9 @@ from .channel import BACK_WALL, in_measure_region, new_ledger, nucleation_seed, 
 if TYPE_CHECKING:
     from .model import PottsModel
 
+# Rows tried per MCS for a nucleation seed before it waits for the next MCS.
+NUCLEATION_TRIES = 8
+
 
 class ChannelFlow:
     """Nucleation at the inlet, removal at the outlet and the measured flow of one channel model.
@@ -113,11 +116,16 @@ class ChannelFlow:
         if free.size == 0:
             return False
         t = model.parameters.channel.wall_thickness
-        row = int(model.rng.integers(t, model.lattice.ny - t))
-        sites = nucleation_seed(
-            state.labels, model.wall_label, model.medium_label, self.seed_area, row
-        )
-        if sites is None:
+        # Rows in random order; a seed refused at one row (it would split a donor or take half
+        # of a young, still small bubble) is tried at the next, up to NUCLEATION_TRIES rows.
+        rows = t + model.rng.permutation(model.lattice.ny - 2 * t)[:NUCLEATION_TRIES]
+        for row in rows:
+            sites = nucleation_seed(
+                state.labels, model.wall_label, model.medium_label, self.seed_area, int(row)
+            )
+            if sites is not None:
+                break
+        else:
             return False
         label = int(free[0])
         relabel(state, model.lattice, sites, label)

@@ -253,6 +253,13 @@ def _channel_summary(
         ),
         mean_bubble_area=float(np.mean([s["area_mean"] for s in samples])),
     )
+    deferred = last["deferred"] - first["deferred"]
+    if deferred > 0.1 * max(nucleations, 1):
+        notes.append(
+            f"injection saturated: {deferred} MCS waited for a seed against {nucleations} "
+            "nucleations (young bubbles at the back wall too small to give one); the flux is "
+            "below v0 W"
+        )
     exit_time = next((s["lb_exit_time"] for s in samples if not np.isnan(s["lb_exit_time"])), None)
     if exit_time is None:
         return None

@@ -176,7 +176,7 @@ def test_area_balance_is_exact_at_every_sample(driven):
         # ... and the bubbles' area changes only by removals and by copies with the medium.
         change = sample["bubble_area_total"] - first["bubble_area_total"]
         assert change == -(sample["removed_area"] + sample["drained_area"])
-    # On average the foam takes from the outlet reservoir what is injected (measured 6198 of
+    # On average the foam takes from the outlet reservoir what is injected (measured 6167 of
     # 6700 pixels here: the rest is the compression of the foam pushing out, P ~ 10 J/pixel,
     # and the bubbles still growing near the inlet).
     assert -last["drained_area"] == pytest.approx(last["injected_area"], rel=0.15)
@@ -219,18 +219,19 @@ def test_middle_velocity_matches_the_bubble_flux(driven):
     # Bubble balance of a plug flow: v W = (bubbles per MCS through the middle) x (their area
     # there). Bubbles enter at the nucleation rate and leave at the removal rate; the two differ
     # while the bubble count still relaxes (93 -> 87 here), so v W / a must lie between them.
-    # Measured (this seed): v = 0.0470; a = 60.1 pixels; 75 nucleations and 81 removals in
-    # 2250 MCS give 0.0445 and 0.0481.
+    # Measured (this seed): v = 0.0469; a = 60.7 pixels; 75 nucleations and 80 removals in
+    # 2250 MCS give 0.0449 and 0.0479.
     rates = [
         (steady[-1][key] - steady[0][key]) / elapsed * area / flow.width
         for key in ("nucleations", "removals")
     ]
     assert 0.97 * min(rates) <= velocity <= 1.03 * max(rates)
     # The injected target flux A_n / period / W is v0; the foam moves a little slower where it
-    # is compressed by the pressure that pushes it out (a / A_n = 0.90 in the middle).
+    # is compressed by the pressure that pushes it out (a / A_n = 0.91 in the middle, mean
+    # pressure 10 J/pixel).
     assert velocity == pytest.approx(V0, rel=0.12)
-    # A refused seed (it would split a donor) waits one MCS: 16 waits for 100 nucleations.
-    assert steady[-1]["deferred"] < 0.25 * steady[-1]["nucleations"]
+    # No seed had to wait here (0 of 100); see potts.inlet.NUCLEATION_TRIES.
+    assert steady[-1]["deferred"] < 0.1 * steady[-1]["nucleations"]
 
 
 def test_neighbour_changes_are_recorded_between_inlet_and_outlet_only(driven):
