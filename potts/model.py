@@ -1,8 +1,10 @@
 """PottsModel: the driver that runs sweeps, steers the flux and records the observables.
 
 Order of one MCS: (1) the sweep advances the lattice by one MCS with the drive amplitude held
-fixed; (2) the flux feedback updates the amplitude from the small bubbles' displacement; (3) every
-``sample_every`` MCS the observables are measured and neighbour changes detected.
+fixed; (2) in the channel mode, outlet removals, the inlet nucleation when due and the tracked
+foam displacement (:class:`~potts.inlet.ChannelFlow`); (3) the flux feedback updates the
+amplitude from the small bubbles' displacement (periodic mode); (4) every ``sample_every`` MCS
+the observables are measured and neighbour changes detected.
 """
 
 from __future__ import annotations
@@ -134,7 +136,7 @@ class _Feedback:
 
 
 class PottsModel:
-    """Cellular Potts foam on a periodic lattice.
+    """Cellular Potts foam on a periodic lattice, or in a channel (``parameters.channel``).
 
     Parameters
     ----------
@@ -203,8 +205,8 @@ class PottsModel:
         if not np.array_equal(self.state.labels == label, expected):
             raise ValueError(
                 f"labels are not allowed in the channel mode: expected the wall label {label} "
-                f"on exactly the {channel.wall_thickness} wall rows at each side "
-                "(see potts.channel.channel_layout)"
+                f"on exactly the {channel.wall_thickness} wall rows at each side and the back-wall "
+                "columns (see potts.channel.channel_layout)"
             )
         if self.lattice.ny - 2 * channel.wall_thickness < 4:
             raise ValueError(
@@ -444,8 +446,10 @@ class PottsModel:
         return sorted({b if a == label else a for a, b in self._neighbours if label in (a, b)})
 
     def pressures(self) -> np.ndarray:
-        """Pressures ``-2 lambda (a - A)`` [J / pixel] per label (the wall's is 0), zeros without
-        the area term."""
+        """Pressures ``-2 lambda (a - A)`` [J / pixel] per label, zeros without the area term.
+
+        In the channel the medium's is 0 and the wall's 0 (its target is its area).
+        """
         area_term = self.term("area")
         if area_term is None:
             return np.zeros(self.state.n_bubbles)
