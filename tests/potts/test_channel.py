@@ -341,3 +341,55 @@ def test_bad_channel_keys_exit_2_naming_the_key(tmp_path, capsys, override, key)
     assert status == 2
     assert key in capsys.readouterr().err
     assert not out.exists()
+
+
+def _channel_relative_motion(v0, settle, window):
+    """LB velocity relative to the foam in blocks, LB neighbour changes, foam velocity.
+
+    The stiffer area term (lambda = 5) matters here: at lambda = 1 the seeds at the back wall
+    inflate too slowly above v0 ~ 0.05 and the injection saturates (441 MCS waited in 800 at
+    v0 = 0.08, foam at 0.037), and the foam takes > 1000 MCS to build the pressure that pushes it.
+    """
+    foam = merge_bubbles(hexagonal_foam(30, 6, 60.0), (0.25 * 249, 0.5 * 43), 7)
+    walled, origin = add_walls(foam, WALL)
+    keep = int(np.flatnonzero(origin == 0)[0])
+    labels, kept = channel_layout(walled, WALL, 16, spare_slots=32, keep=keep)
+    lb = int(np.flatnonzero(kept == keep)[0])
+    parameters = PottsParameters(
+        temperature=1.0,
+        area_stiffness=5.0,
+        flow_velocity=v0,
+        large_bubble=lb,
+        channel=ChannelParameters(WALL),
+    )
+    model = PottsModel(labels, parameters, seed=1)
+    model.run(settle, sample_every=None)
+    samples = [model.sample(), *model.run(window, sample_every=10)]
+    relative = np.array([s["lb_x"] - s["mean_foam_x"] for s in samples])
+    time = np.array([s["time"] for s in samples])
+    blocks = np.array_split(np.arange(len(samples)), 8)
+    velocity = np.array(
+        [(relative[b[-1]] - relative[b[0]]) / (time[b[-1]] - time[b[0]]) for b in blocks]
+    )
+    changes = [
+        c for c in model.confirmed_changes() if lb in (c.bubble_a, c.bubble_b) and c.time > time[0]
+    ]
+    foam_velocity = (samples[-1]["mean_foam_x"] - samples[0]["mean_foam_x"]) / window
+    assert np.isnan(samples[-1]["lb_exit_time"])  # the window ended before the outlet
+    return velocity, len(changes), foam_velocity
+
+
+@pytest.mark.validate
+def test_channel_plug_flow_below_threshold_and_migration_above():
+    # Acceptance 8 in the channel (30 x 6 bubbles of 60 pixels, LB = 7, T = 1, lambda = 5).
+    # Measured: v0 = 0.005: foam 0.0043, LB - foam 0.0004, no LB neighbour change;
+    # v0 = 0.08: foam 0.055 (compressed by P ~ 84 J/pixel), LB - foam 0.036, 22 changes.
+    velocity, changes, foam_velocity = _channel_relative_motion(0.005, 1000, 2000)
+    error = velocity.std(ddof=1) / np.sqrt(velocity.size)
+    assert foam_velocity == pytest.approx(0.005, rel=0.25)
+    assert abs(velocity.mean()) < 3 * error and changes == 0
+    velocity, changes, foam_velocity = _channel_relative_motion(0.08, 300, 800)
+    error = velocity.std(ddof=1) / np.sqrt(velocity.size)
+    assert foam_velocity == pytest.approx(0.08, rel=0.4)
+    assert velocity.mean() > 3 * error and velocity.mean() > 0.2 * foam_velocity
+    assert changes >= 10
