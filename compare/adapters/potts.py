@@ -158,6 +158,11 @@ def run_potts(
     target_area = network.target_area * pixels
     large_bubble = int(network.large_bubble) if network.large_bubble >= 0 else None
     channel = scene["potts.drive"] == "channel"
+    if channel and scene.has("effects.flow") and not scene.has("effects.pressure"):
+        raise SceneError(
+            "effects.pressure = off is not allowed with potts.drive = 'channel' and a flow: "
+            "expected the area term, whose pressure makes the injected bubbles push the foam"
+        )
     if channel:
         n_bubbles = target_area.size
         labels, target_area, large_bubble = _channel_foam(labels, target_area, large_bubble, scene)

@@ -330,6 +330,8 @@ def test_lb_at_the_outlet_ends_the_window():
         ("potts.nucleation_area=-5", "potts.nucleation_area"),
         # Inlet and outlet zones of 2 sqrt(A) each need a channel > 4 bubbles long.
         ("foam.nx=4", "potts.drive"),
+        # The injection pushes through the bubbles' pressure: no area term, no drive.
+        ("effects.pressure=off", "effects.pressure"),
     ],
 )
 def test_bad_channel_keys_exit_2_naming_the_key(tmp_path, capsys, override, key):
