@@ -23,9 +23,14 @@ Inlet, outlet, drive (Sanyal & Glazier's set-up: the flux is driven by injection
   more than half of one is refused; the nucleation then waits for the next MCS (``deferred``).
 * Outlet: a bubble (not the LB) whose centroid reaches x_out is removed: its sites become medium
   and its slot is freed.
-* v0: the default period is ``nucleation_area / (v0 W)``, so the injected area flux is v0 W and,
-  with the area constraint making the foam nearly incompressible, the foam moves at v0 (the
-  tests measure it). No centre-of-mass drive and no feedback in this mode.
+* v0: the default period is ``nucleation_area / (v0 W)``, so the injected *target* area flux
+  is v0 W. The foam is compressed by the pressure that pushes it out (P ~ 10 J/pixel at
+  lambda = 1, v0 = 0.05 on 64-pixel bubbles: a / A_n = 0.91 mid-channel), and the bubbles grow
+  as the pressure falls downstream, so the velocity in the middle is v0 a / A_n, below v0
+  (measured 0.047 for 0.05; tests/potts/test_channel.py). The foam first has to build that
+  pressure: a transient of ~ N P / (2 lambda v0 W) MCS. Above v0 ~ 0.05 (60-pixel bubbles,
+  lambda = 1) the seeds inflate too slowly and the injection saturates (``deferred``); lambda = 5
+  runs v0 = 0.08. No centre-of-mass drive and no feedback in this mode.
 
 Bookkeeping (integers, exact): ``sum(bubble areas) + medium area + wall area = N`` at all times.
 A nucleation moves sites between bubbles, so the bubble area changes only by whole-bubble
