@@ -258,6 +258,14 @@ def _channel_summary(
         ),
         mean_bubble_area=float(np.mean([s["area_mean"] for s in samples])),
     )
+    middle_area = np.nanmean([s.get("middle_area_mean", np.nan) for s in samples[1:]] or [np.nan])
+    extra["middle_bubble_area"] = float(middle_area)
+    notes.append(
+        f"channel: the injection imposes the area flux v0 W; the foam, compressed by the pressure "
+        f"that pushes it out (mid-channel a / A_n = {middle_area / flow.nucleation_area:.2f}), "
+        "moves slower than v0 there: LB velocities relative to v0 carry that offset, compare "
+        "them with mean_foam_vx"
+    )
     deferred = last["deferred"] - first["deferred"]
     if deferred > 0.1 * max(nucleations, 1):
         notes.append(
