@@ -100,6 +100,10 @@ def measure_window(run: ModelRun, transient: float) -> WindowStats:
     blocks = _block_velocities(time, lb_x, N_BLOCKS)
     stderr = float(np.std(blocks, ddof=1) / np.sqrt(len(blocks))) if len(blocks) > 1 else np.nan
     v0 = run.flow_velocity
+    if "channel_width" in run.summary_extra:
+        # An injection-driven channel compresses the foam, which then moves a few % slower than
+        # the injected flux says: measure the LB against the foam it moves through.
+        v0 = float(window["mean_foam_vx"].mean())
     relative_displacement = (lb_x[-1] - lb_x[0]) - v0 * span
     events = run.t1_events
     in_window = (events["time"] >= time[0]) & (events["time"] <= time[-1])
