@@ -70,28 +70,15 @@ def plain_python(function: Callable) -> Callable:
     )
 
 
-@njit(cache=True, inline="always")
-def keeps_bubbles_connected(labels, wrap_y, wrap_x, ring_dy, ring_dx, y, x, old, new):
-    """Local test that copying ``new`` into (y, x) keeps both bubbles 4-connected.
+def ring_run_rule(same_as_old: int) -> bool:
+    """The losing bubble's half of :func:`keeps_bubbles_connected` for one ring pattern.
 
-    Losing bubble: walk the ring of the 8 nearest sites (consecutive ring sites are 4-adjacent)
-    and count the runs of ``old`` sites that contain an edge neighbour of i; if there is at most
-    one, every edge neighbour stays linked through the ring, so any path through i can be rerouted
-    and the bubble cannot split. Gaining bubble: i must share an edge with ``new``.
-
-    Limits: the test is sufficient, not necessary. It refuses copies whose two runs are joined
-    far away (a bubble wrapped around a hole or around the periodic box), which freezes such
-    configurations locally but never lets one split.
+    Bit k of ``same_as_old`` is set when ring site k holds the losing label. True when at most
+    one run of such sites (cyclically consecutive set bits) contains an edge neighbour (even k).
+    Plain Python: it builds :data:`RING_KEEPS_CONNECTED` and is the reference the table is
+    checked against.
     """
-    gains_by_edge = False
-    in_old = np.empty(8, dtype=np.bool_)
-    for k in range(8):
-        label = labels[wrap_y[y + ring_dy[k] + 3], wrap_x[x + ring_dx[k] + 3]]
-        in_old[k] = label == old
-        if k % 2 == 0 and label == new:
-            gains_by_edge = True
-    if not gains_by_edge:
-        return False
+    in_old = [bool(same_as_old >> k & 1) for k in range(8)]
     runs_touching_edge = 0
     for start in range(8):
         if in_old[start] and not in_old[(start + 7) % 8]:
@@ -104,6 +91,36 @@ def keeps_bubbles_connected(labels, wrap_y, wrap_x, ring_dy, ring_dx, y, x, old,
             if touches_edge:
                 runs_touching_edge += 1
     return runs_touching_edge <= 1
+
+
+# The run rule for all 256 ring patterns: one table load per test instead of a run count (and
+# no scratch array, whose allocation per attempt cost more than the count itself).
+RING_KEEPS_CONNECTED = np.array([ring_run_rule(pattern) for pattern in range(256)], dtype=np.bool_)
+
+
+@njit(cache=True, inline="always")
+def keeps_bubbles_connected(labels, wrap_y, wrap_x, ring_dy, ring_dx, y, x, old, new):
+    """Local test that copying ``new`` into (y, x) keeps both bubbles 4-connected.
+
+    Losing bubble: walk the ring of the 8 nearest sites (consecutive ring sites are 4-adjacent)
+    and count the runs of ``old`` sites that contain an edge neighbour of i; if there is at most
+    one, every edge neighbour stays linked through the ring, so any path through i can be rerouted
+    and the bubble cannot split (the count is tabulated: :func:`ring_run_rule`). Gaining bubble:
+    i must share an edge with ``new``.
+
+    Limits: the test is sufficient, not necessary. It refuses copies whose two runs are joined
+    far away (a bubble wrapped around a hole or around the periodic box), which freezes such
+    configurations locally but never lets one split.
+    """
+    gains_by_edge = False
+    same_as_old = 0
+    for k in range(8):
+        label = labels[wrap_y[y + ring_dy[k] + 3], wrap_x[x + ring_dx[k] + 3]]
+        if label == old:
+            same_as_old |= 1 << k
+        if k % 2 == 0 and label == new:
+            gains_by_edge = True
+    return gains_by_edge and RING_KEEPS_CONNECTED[same_as_old]
 
 
 @njit(cache=True, inline="always")
