@@ -136,8 +136,9 @@ def quick_overrides(scene) -> list[str]:
         ny += ny % 2
     out = [f"foam.nx={nx}", f"foam.ny={ny}", *QUICK_SETTINGS]
     if scene.has("large_bubble"):
-        # The LB keeps at most 1/8 of the smaller box; the size scan takes it and half of it.
-        ratio = min(scene["large_bubble.area_ratio"], nx * ny / 8)
+        # The LB keeps at most 1/16 of the smaller box (an LB of 12 in 12 x 8 stays pinned up to
+        # 1 m/s: it spans half the box across); the size scan takes it and half of it.
+        ratio = min(scene["large_bubble.area_ratio"], nx * ny / 16)
         out.append(f"large_bubble.area_ratio={ratio}")
         out.append(f"compare.area_ratios={[max(2.0, ratio / 2), ratio]}")
     if scene["run.duration_unit"] == "model_time":

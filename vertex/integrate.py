@@ -294,6 +294,11 @@ class Stepper:
                     if self.flow_velocity is not None and line_vertices.size:
                         mesh.positions[line_vertices, 0] += self.flow_velocity * dt
                     return info
+                # Every candidate was refused (a bubble would keep < 3 sides): hold the ends of
+                # those edges this step, so a film that may not flip never shrinks past epsilon
+                # towards zero length and inversion; the rest of the foam moves on.
+                for record in info.t1_records:
+                    work.velocity[mesh.edge_vertices[record.edge]] = 0.0
         kernels.move(mesh.positions, work.velocity, dt)
         return info
 

@@ -126,6 +126,9 @@ class VertexModel:
         self.stepper = Stepper(mesh, self.terms, friction, rule, t1, flow_velocity)
         self.state = VertexState(mesh, face_first_half_edges(mesh))
         self.t1_events: list[dict[str, Any]] = []
+        self._refusals_logged: set[int] = set()
+        self.invalid_time: float | None = None  # reduced time the network broke, if it did
+        self.invalid_reason = ""
         self.line_events: list[dict[str, Any]] = []
         if flow_velocity is not None:
             if line_position is None:
@@ -179,6 +182,13 @@ class VertexModel:
         for record in records:
             bubbles = (record.bubble_a, record.bubble_b, record.bubble_c, record.bubble_d)
             refused = bool(getattr(record, "refused", False))
+            if refused and int(record.edge) in self._refusals_logged:
+                # The same film refused again before any T1 happened: counted, not re-logged,
+                # so a pinned short film cannot fill memory with one row per step.
+                state.t1_refused += 1
+                continue
+            if refused:
+                self._refusals_logged.add(int(record.edge))
             involves_lb = lb >= 0 and lb in bubbles
             self.t1_events.append(
                 {
@@ -196,6 +206,7 @@ class VertexModel:
             if refused:
                 state.t1_refused += 1
                 continue
+            self._refusals_logged.clear()  # the topology changed: a refusal may mean news again
             state.t1_total += 1
             state.t1_lb += int(involves_lb)
             if state.line_vertices.size:
@@ -236,6 +247,12 @@ class VertexModel:
             if info.t1_records:
                 self._record_t1s(info.t1_records)
             if state.time >= times[next_sample]:
+                problem = self._broken_network()
+                if problem:
+                    # Never silently wrong: the run ends at the last valid sample and says why.
+                    self.invalid_time = state.time
+                    self.invalid_reason = problem
+                    break
                 self._sample(sampler, info.dt)
                 next_sample += 1
                 if progress is not None:
@@ -244,6 +261,16 @@ class VertexModel:
         return VertexResult(
             sampler.table(), list(self.t1_events), list(self.line_events), notes, state
         )
+
+    def _broken_network(self) -> str:
+        """Why the network is no longer a valid foam (crossing films, ...), or ''."""
+        from .topology import check_topology
+
+        try:
+            check_topology(self.mesh)
+        except ValueError as error:
+            return str(error)
+        return ""
 
     def _sample(self, sampler: Sampler, dt: float) -> None:
         state, stepper = self.state, self.stepper
@@ -284,4 +311,10 @@ class VertexModel:
             notes.append("no effects.t1: topology fixed, edge lengths never scanned")
         if state.t1_refused:
             notes.append(f"{state.t1_refused} T1s refused (a bubble would keep < 3 sides)")
+        if self.invalid_time is not None:
+            notes.append(
+                f"the network became invalid at t = {self.invalid_time:.6g} (reduced): "
+                f"{self.invalid_reason}; the run and its measurement window end at the last "
+                "valid sample"
+            )
         return notes

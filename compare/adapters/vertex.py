@@ -170,8 +170,14 @@ def run_vertex(
                 {"time": e["time"] * units.time, "reason": e["reason"]} for e in result.line_events
             ],
             "large_bubble_reaches_line": "L re-walked on the far side of the box, run continues",
+            "network_invalid_at": (
+                None if model.invalid_time is None else model.invalid_time * units.time
+            ),
         }
     )
+    window_end = None
+    if model.invalid_time is not None:
+        window_end = float(trajectory["time"].iloc[-1])
     final = model.mesh
     reference_pressure = (
         scene["effects.pressure.reference_pressure"] if scene.has("effects.pressure") else 1.0
@@ -184,7 +190,7 @@ def run_vertex(
         units={"length": "m", "time": "s", "velocity": "m/s", "pressure": "Pa"},
         length_scale=units.length,
         steps=state.steps,
-        window_end=None,
+        window_end=window_end,
         notes=notes,
         summary_extra=extra,
         draw=lambda ax: draw_mesh(ax, final, units.length, reference_pressure),
