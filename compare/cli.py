@@ -140,7 +140,8 @@ def quick_overrides(scene) -> list[str]:
         # 1 m/s: it spans half the box across); the size scan takes it and half of it.
         ratio = min(scene["large_bubble.area_ratio"], nx * ny / 16)
         out.append(f"large_bubble.area_ratio={ratio}")
-        out.append(f"compare.area_ratios={[max(2.0, ratio / 2), ratio]}")
+        # An LB of 3 did not migrate up to 1.92 m/s in the 12 x 8 box: scan 2/3 of it, at least 4.
+        out.append(f"compare.area_ratios={[max(4.0, 2 * ratio / 3), ratio]}")
     if scene["run.duration_unit"] == "model_time":
         out = [o for o in out if not o.startswith("run.")]
     return out

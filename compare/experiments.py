@@ -25,7 +25,7 @@ from .fitting import (
 )
 from .scene import Scene
 from .sweep import RunSpec, run_many
-from .threshold import RunEvidence, ThresholdResult, find_threshold
+from .threshold import RunEvidence, ThresholdNotBracketedError, ThresholdResult, find_threshold
 
 __all__ = [
     "SweepOptions",
@@ -161,7 +161,25 @@ def size_scan(
     rows = []
     for ratio in area_ratios:
         sized = scene.with_overrides([f"large_bubble.area_ratio={float(ratio)!r}"])
-        result = model_threshold(sized, model, options)
+        try:
+            result = model_threshold(sized, model, options)
+        except ThresholdNotBracketedError as error:
+            # One LB size without a bracket (a small LB may never migrate in the range tried)
+            # must not lose the others: it is a row without a threshold, and the reason.
+            rows.append(
+                {
+                    "area_ratio": ratio,
+                    "size_ratio": size_ratio(scene, ratio),
+                    "v_threshold": math.nan,
+                    "bracket_low": math.nan,
+                    "bracket_high": math.nan,
+                    "log_sigma": math.nan,
+                    "runs": len(error.runs),
+                    "cpu_seconds": _seconds(error.runs),
+                    "note": str(error),
+                }
+            )
+            continue
         rows.append(
             {
                 "area_ratio": ratio,
@@ -172,12 +190,14 @@ def size_scan(
                 "log_sigma": result.log_sigma,
                 "runs": len(result.runs),
                 "cpu_seconds": _seconds(result.runs),
+                "note": "" if result.monotone else "non-monotone classification",
             }
         )
     table = pd.DataFrame(rows)
     fit = None
-    if len(table) >= 2:
-        fit = fit_power_law(table["size_ratio"], table["v_threshold"], table["log_sigma"])
+    found = table[np.isfinite(table["v_threshold"])]
+    if len(found) >= 2:
+        fit = fit_power_law(found["size_ratio"], found["v_threshold"], found["log_sigma"])
     return table, fit
 
 

@@ -305,6 +305,11 @@ def size_figure(models: Mapping[str, Any]) -> Drawn:
     scans = []
     for name, result in models.items():
         sizes = result.sizes
+        if sizes is not None and len(sizes):
+            unbracketed = sizes[~np.isfinite(sizes["v_threshold"].to_numpy(float))]
+            for ratio in unbracketed["area_ratio"]:
+                notes.append(f"{name}: LB of {ratio:g} areas: no threshold bracketed")
+            sizes = sizes[np.isfinite(sizes["v_threshold"].to_numpy(float))]
         if sizes is None or len(sizes) == 0:
             notes.append(f"{name}: not available: no size scan")
         elif sizes["size_ratio"].nunique() < 2:

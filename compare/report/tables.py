@@ -135,6 +135,8 @@ def exponents_table(models: Mapping[str, Any]) -> Table:
     rows = []
     for name, result in models.items():
         sizes = result.sizes
+        if sizes is not None:
+            sizes = sizes[sizes["v_threshold"].notna()]
         count = 0 if sizes is None else int(sizes["size_ratio"].nunique())
         fit = result.size_fit
         if fit is None:

@@ -1,0 +1,44 @@
+"""Protocols over many runs, with the runs replaced by a synthetic classifier of known answer."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from compare import experiments
+from compare.experiments import SweepOptions, size_ratio, size_scan
+from compare.scene import load_scene
+from compare.threshold import RunEvidence
+
+
+def _synthetic(scene, model, velocities, options):
+    """Threshold v* = 0.05 (D/d)^-3; an LB below 5 areas never migrates."""
+    ratio = scene["large_bubble.area_ratio"]
+    v_star = 0.05 * size_ratio(scene) ** -3.0
+    return [
+        RunEvidence(v, ratio >= 5 and v > v_star, 0.1 * v, 0.01 * v, {"wall_seconds": 1.0})
+        for v in velocities
+    ]
+
+
+def test_size_scan_fits_the_exponent_and_keeps_sizes_without_a_bracket(monkeypatch):
+    monkeypatch.setattr(experiments, "classify", _synthetic)
+    scene = load_scene(
+        "quick",
+        [
+            "compare.relative_precision=0.02",
+            "compare.max_runs=30",
+            "compare.vertex_bracket=[0.001, 0.1]",
+        ],
+    )
+    table, fit = size_scan(scene, "vertex", [3.0, 6.0, 9.0, 14.0], SweepOptions(workers=1))
+    # The LB of 3 never migrates: a row without a threshold, and its reason.
+    small = table[table["area_ratio"] == 3.0].iloc[0]
+    assert math.isnan(small["v_threshold"]) and "bracket" in small["note"]
+    found = table[np.isfinite(table["v_threshold"])]
+    expected = 0.05 * found["size_ratio"] ** -3.0
+    assert np.allclose(found["v_threshold"], expected, rtol=0.02)
+    assert fit.exponent == pytest.approx(-3.0, abs=0.05)
+    assert table["cpu_seconds"].sum() == table["runs"].sum()  # 1 s per synthetic run
