@@ -139,6 +139,71 @@ class VertexModel:
     def mesh(self) -> Mesh:
         return self.state.mesh
 
+    # Mesh arrays and VertexState fields a checkpoint carries; everything else is derived.
+    _MESH_ARRAYS = ("positions", "edge_vertices", "edge_shift", "half_edge_face", "half_edge_next")
+    _STATE_SCALARS = (
+        "time",
+        "steps",
+        "t1_total",
+        "t1_lb",
+        "t1_refused",
+        "line_rewalks",
+        "dt_min",
+        "dt_max",
+        "dt_sum",
+    )
+
+    def checkpoint(self) -> dict[str, Any]:
+        """Everything needed to resume this run bit-identically, as arrays and plain values.
+
+        The model's parameters (terms, friction, step rule, T1 settings, v0) are not included:
+        a checkpoint is restored into a model built from the same scene. The vertex model has no
+        random generator; its dynamics are deterministic.
+        """
+        state, mesh = self.state, self.mesh
+        data: dict[str, Any] = {name: getattr(mesh, name).copy() for name in self._MESH_ARRAYS}
+        data["target_area"] = mesh.target_area.copy()
+        data["large_bubble"] = mesh.large_bubble
+        data["face_first"] = state.face_first.copy()
+        data["line_vertices"] = state.line_vertices.copy()
+        data.update({name: getattr(state, name) for name in self._STATE_SCALARS})
+        data["t1_events"] = [dict(event) for event in self.t1_events]
+        data["line_events"] = [dict(event) for event in self.line_events]
+        data["refusals_logged"] = sorted(self._refusals_logged)
+        data["invalid_time"] = self.invalid_time
+        data["invalid_reason"] = self.invalid_reason
+        return data
+
+    def restore(self, data: dict[str, Any]) -> None:
+        """Continue from :meth:`checkpoint` output (of a model built with the same parameters).
+
+        Raises
+        ------
+        ValueError
+            When the checkpoint's network has other sizes than this model's.
+        """
+        mesh, state = self.mesh, self.state
+        for name in self._MESH_ARRAYS:
+            if data[name].shape != getattr(mesh, name).shape:
+                raise ValueError(
+                    f"checkpoint {name} has shape {data[name].shape}, this model "
+                    f"{getattr(mesh, name).shape}: restore into a model of the same scene"
+                )
+            # In place: the stepper's workspace was sized for these arrays.
+            np.copyto(getattr(mesh, name), data[name])
+        np.copyto(mesh.target_area, data["target_area"])
+        mesh.large_bubble = int(data["large_bubble"])
+        mesh.rebuild_incidence()
+        state.face_first = np.array(data["face_first"], dtype=np.int64)
+        state.line_vertices = np.array(data["line_vertices"], dtype=np.int64)
+        for name in self._STATE_SCALARS:
+            setattr(state, name, type(getattr(state, name))(data[name]))
+        self.t1_events = [dict(event) for event in data["t1_events"]]
+        self.line_events = [dict(event) for event in data["line_events"]]
+        self._refusals_logged = set(int(e) for e in data["refusals_logged"])
+        self.invalid_time = data["invalid_time"]
+        self.invalid_reason = str(data["invalid_reason"])
+
     def _lb_centroid(self) -> np.ndarray:
         self.stepper.evaluate(self.mesh, self.state.face_first)
         out = np.zeros((self.mesh.n_bubbles, 2))
