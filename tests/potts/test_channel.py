@@ -18,11 +18,11 @@ from potts.channel import BACK_WALL, ChannelParameters, add_walls, channel_layou
 from potts.lattice import RING, Lattice
 from potts.observables import component_count
 from potts.state import PottsState
-from potts.sweep import Sweep, apply_copy
+from potts.sweep import Sweep
 from potts.terms import AreaConstraint, BoundaryEnergy, CentreOfMassDrive, WallEnergy
 from potts.terms.compose import SLOTS, composed_delta
 
-from .foams import hexagonal_foam, merge_bubbles
+from .foams import apply_copy_to_state, hexagonal_foam, merge_bubbles
 from .test_terms import compiled_delta
 
 WALL = 2
@@ -136,27 +136,7 @@ def test_wall_and_medium_deltas_equal_energy_differences(names):
             continue
         medium_copies += medium in (old, new)
         before = sum(t.energy(state, lattice) for t in terms)
-        state.n_boundary = apply_copy.py_func(
-            state.labels,
-            state.area,
-            state.perimeter,
-            state.sum_x,
-            state.sum_y,
-            state.unlike_count,
-            state.boundary_sites,
-            state.position_in_set,
-            state.n_boundary,
-            lattice.stencil[:, 0],
-            lattice.stencil[:, 1],
-            lattice.wrap_y,
-            lattice.wrap_x,
-            RING[:, 0],
-            RING[:, 1],
-            y,
-            x,
-            old,
-            new,
-        )
+        apply_copy_to_state(state, lattice, y, x, old, new)
         after = sum(t.energy(state, lattice) for t in terms)
         worst = max(worst, abs(kernel - (after - before)) / (1.0 + abs(after - before)))
         made += 1

@@ -6,9 +6,11 @@ from numba import njit
 
 from potts.lattice import RING, Lattice
 from potts.state import PottsState
-from potts.sweep import Sweep, apply_copy
+from potts.sweep import Sweep
 from potts.terms import AreaConstraint, BoundaryEnergy, CentreOfMassDrive
 from potts.terms.compose import SLOTS, composed_delta
+
+from .foams import apply_copy_to_state
 
 
 @njit(cache=True)
@@ -58,30 +60,6 @@ def _random_copies(state, lattice, rng, count):
             yield y, x, old, new
 
 
-def _apply(state, lattice, y, x, old, new):
-    state.n_boundary = apply_copy.py_func(
-        state.labels,
-        state.area,
-        state.perimeter,
-        state.sum_x,
-        state.sum_y,
-        state.unlike_count,
-        state.boundary_sites,
-        state.position_in_set,
-        state.n_boundary,
-        lattice.stencil[:, 0],
-        lattice.stencil[:, 1],
-        lattice.wrap_y,
-        lattice.wrap_x,
-        RING[:, 0],
-        RING[:, 1],
-        y,
-        x,
-        old,
-        new,
-    )
-
-
 @pytest.mark.parametrize(
     "names", [("boundary",), ("area",), ("drive",), ("boundary", "area", "drive")]
 )
@@ -104,7 +82,7 @@ def test_kernel_delta_equals_energy_difference(random_foam, names, order):
         reference = composed_delta(*args, y, x, old, new, *slots)  # the plain-Python twin
         assert kernel == pytest.approx(reference, rel=1e-12, abs=1e-12)
         before = sum(term.energy(state, lattice) for term in terms)
-        _apply(state, lattice, y, x, old, new)
+        apply_copy_to_state(state, lattice, y, x, old, new)
         after = sum(term.energy(state, lattice) for term in terms)
         worst = max(worst, abs(kernel - (after - before)) / (1.0 + abs(after - before)))
     assert worst < 1e-9
