@@ -9,7 +9,12 @@ What is measured
 ----------------
 * attempts/s of the compiled sweep at neighbour order 4 with the area constraint and the drive
   (and the boundary energy), T = 1, on brick-wall foams of 100-pixel bubbles (three-fold
-  vertices like a hexagonal foam), after a warm-up MCS; fewer attempts on the big lattices;
+  vertices like a hexagonal foam), after a warm-up MCS; fewer attempts on the big lattices.
+  Two units: *boundary attempts* (what the kernel makes, each drawn from the boundary set) and
+  *site attempts* = N x MCS/s, the textbook random-site count that the same MCS would cost,
+  which is the unit of Artistoo's published figure (1000^2 sites / 249 ms per MCS = 4e6/s).
+  Site attempts = boundary attempts x N / B. The cost per attempt against 256^2 shows how
+  close the cost per MCS is to linear in N;
 * the same lattice with the area and drive terms listed but inert (lambda ~ 0, f = 0: the same
   dynamics) against not listed: what is not listed is not compiled in and costs nothing;
 * the plain-Python reference loop (the same code, ``compiled=False``) on 256^2: the ratio;
@@ -81,14 +86,17 @@ def attempt_rate(labels, names, attempts, connectivity=True, compiled=True, seed
     rng = np.random.default_rng(seed)
     sweep.run(state, rng, 1e9, max_attempts=min(attempts, 20_000))  # compile / warm caches
     # Best of three chunks: the machine may be shared, and a slow chunk measures the others.
-    best, total, total_accepted = 0.0, 0, 0
+    best, best_sites, total, total_accepted = 0.0, 0.0, 0, 0
     for _ in range(3):
-        start = time.perf_counter()
+        start, start_time = time.perf_counter(), state.time
         done, accepted = sweep.run(state, rng, 1e9, max_attempts=attempts // 3)
-        best = max(best, done / (time.perf_counter() - start))
+        elapsed = time.perf_counter() - start
+        if done / elapsed > best:
+            best = done / elapsed
+            best_sites = (state.time - start_time) * lattice.n_sites / elapsed
         total += done
         total_accepted += accepted
-    return best, total_accepted / total, state.n_boundary / lattice.n_sites
+    return best, best_sites, total_accepted / total, state.n_boundary / lattice.n_sites
 
 
 def main() -> None:
@@ -102,12 +110,18 @@ def main() -> None:
     if not args.quick:
         sizes.append((4096, 10_000_000))
     print("\norder 4, boundary + area + drive, connectivity on, T = 1")
-    print(f"{'lattice':>10} {'attempts/s':>12} {'accepted':>9} {'B/N':>6} {'ns/attempt':>11}")
+    print(
+        f"{'lattice':>10} {'boundary att/s':>15} {'site att/s':>12} {'accepted':>9} {'B/N':>6} "
+        f"{'ns/attempt':>11} {'vs 256^2':>9}"
+    )
     rates = {}
     for size, attempts in sizes:
-        rate, accepted, fraction = attempt_rate(brick_foam(size), full, attempts)
+        rate, site_rate, accepted, fraction = attempt_rate(brick_foam(size), full, attempts)
         rates[size] = rate
-        print(f"{size:>5}^2    {rate:12.3e} {accepted:9.2%} {fraction:6.2f} {1e9 / rate:11.1f}")
+        print(
+            f"{size:>5}^2    {rate:15.3e} {site_rate:12.3e} {accepted:9.2%} {fraction:6.2f} "
+            f"{1e9 / rate:11.1f} {rates[256] / rate:8.2f}x"
+        )
     print("\nwhat is not listed costs nothing (256^2; area and drive inert: same dynamics)")
     labels = brick_foam(256)
     variants = [
@@ -118,9 +132,9 @@ def main() -> None:
         ("boundary only, connectivity off", ("boundary",), False),
     ]
     for title, names, connectivity in variants:
-        rate, accepted, _ = attempt_rate(labels, names, 20_000_000, connectivity, inert=True)
+        rate, _, accepted, _ = attempt_rate(labels, names, 20_000_000, connectivity, inert=True)
         print(f"  {title:<40} {rate:10.3e} attempts/s  (accepted {accepted:.3%})")
-    reference, _, _ = attempt_rate(labels, full, 30_000, compiled=False)
+    reference, _, _, _ = attempt_rate(labels, full, 30_000, compiled=False)
     print(f"\nplain-Python reference loop, 256^2: {reference:.3e} attempts/s")
     print(f"compiled / reference: {rates[256] / reference:.0f}x")
     foam = hexagonal_foam(24, 14, 100)

@@ -103,19 +103,62 @@ def _seconds(runs: tuple[RunEvidence, ...] | list[RunEvidence]) -> float:
 
 
 def classify(
-    scene: Scene, model: str, velocities: list[float], options: SweepOptions
+    scene: Scene, model: str, velocities: list[float], options: SweepOptions, seeds: int = 1
 ) -> list[RunEvidence]:
-    """Run ``model`` at each v0 and say whether the LB migrates (runs in parallel, cached)."""
-    specs = [RunSpec(_at_velocity(scene, v0), model) for v0 in velocities]
-    return [_evidence(summary) for summary in options.run(specs)]
+    """Run ``model`` at each v0 and say whether the LB migrates (runs in parallel, cached).
+
+    With ``seeds`` > 1 each v0 is run with ``foam.seed`` + 0 .. seeds - 1 and the evidence is
+    their vote (:func:`majority`).
+    """
+    base_seed = scene["foam.seed"]
+    specs = [
+        RunSpec(_at_velocity(scene, v0).with_overrides([f"foam.seed={base_seed + k}"]), model)
+        if seeds > 1
+        else RunSpec(_at_velocity(scene, v0), model)
+        for v0 in velocities
+        for k in range(seeds)
+    ]
+    evidence = [_evidence(summary) for summary in options.run(specs)]
+    if seeds == 1:
+        return evidence
+    return [majority(evidence[i * seeds : (i + 1) * seeds]) for i in range(len(velocities))]
+
+
+def majority(runs: list[RunEvidence]) -> RunEvidence:
+    """One piece of evidence from runs at the same v0 with different seeds.
+
+    Migrating when more than half of the runs migrate; the LB relative velocity is their mean,
+    its standard error the scatter of the runs, ``std / sqrt(n)``: the seeds of a Potts run
+    scatter more than each run's own block error says (quick scene, v0 = 0.27: seeds 1-3 mean
+    0.276 v0, seeds 4-5 0.11 v0, each within-run error ~0.01 v0). The details keep each run's
+    verdict and the summed T1 count and CPU time.
+    """
+    count = len(runs)
+    velocities = np.array([run.lb_relative_velocity for run in runs])
+    return RunEvidence(
+        v0=runs[0].v0,
+        migrating=sum(run.migrating for run in runs) * 2 > count,
+        lb_relative_velocity=float(np.mean(velocities)),
+        stderr=float(np.std(velocities, ddof=1) / np.sqrt(count)),
+        details={
+            "t1_lb_in_window": int(sum(run.details.get("t1_lb_in_window") or 0 for run in runs)),
+            "lb_relative_displacement": float(
+                np.mean([run.details.get("lb_relative_displacement") or 0.0 for run in runs])
+            ),
+            "wall_seconds": float(sum(run.details.get("wall_seconds") or 0.0 for run in runs)),
+            "seed_votes": [bool(run.migrating) for run in runs],
+            "scene_hash": runs[0].details.get("scene_hash"),
+        },
+    )
 
 
 def model_threshold(scene: Scene, model: str, options: SweepOptions) -> ThresholdResult:
     """Bracket then bisect the migration threshold of ``model`` on ``scene``.
 
     The first guesses are ``compare.<model>_bracket``; precision and budget are
-    ``compare.relative_precision`` and ``compare.max_runs``. Each round runs as many velocities
-    as there are workers.
+    ``compare.relative_precision`` and ``compare.max_runs`` (counted in velocities; each is run
+    ``compare.seeds_per_velocity`` times). Each round runs as many velocities as there are
+    workers.
     """
     low, high = scene[f"compare.{model}_bracket"]
     workers = options.workers or 2
@@ -125,7 +168,9 @@ def model_threshold(scene: Scene, model: str, options: SweepOptions) -> Threshol
         high,
         scene["compare.relative_precision"],
         max_runs=scene["compare.max_runs"],
-        classify_many=lambda velocities: classify(scene, model, list(velocities), options),
+        classify_many=lambda velocities: classify(
+            scene, model, list(velocities), options, scene["compare.seeds_per_velocity"]
+        ),
         batch_size=max(1, min(workers, 4)),
     )
 
@@ -135,13 +180,16 @@ def velocity_curve(
 ) -> pd.DataFrame:
     """Mean LB relative velocity (with standard error) at each v0.
 
+    Each v0 is run ``compare.seeds_per_velocity`` times (seeds foam.seed, foam.seed + 1, ...)
+    and the velocities averaged (:func:`majority`).
+
     Returns
     -------
     DataFrame
         Columns ``v0``, ``lb_relative_velocity``, ``stderr``, ``migrating``, ``t1_lb_in_window``,
         in the model's own units.
     """
-    evidence = classify(scene, model, velocities, options)
+    evidence = classify(scene, model, velocities, options, scene["compare.seeds_per_velocity"])
     return pd.DataFrame(
         {
             "v0": [e.v0 for e in evidence],

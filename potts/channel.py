@@ -57,7 +57,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from .lattice import RING, Lattice
+from .lattice import Lattice
 from .state import PottsState
 from .sweep import apply_copy
 
@@ -279,32 +279,14 @@ def _merge_small_pieces(
 
 
 @njit(cache=True)
-def relabel_sites(
-    labels,
-    area,
-    perimeter,
-    sum_x,
-    sum_y,
-    unlike_count,
-    boundary_sites,
-    position_in_set,
-    n_boundary,
-    stencil_dy,
-    stencil_dx,
-    wrap_y,
-    wrap_x,
-    ring_dy,
-    ring_dx,
-    sites_y,
-    sites_x,
-    new,
-):
+def relabel_sites(arrays, tables, n_boundary, sites_y, sites_x, new):
     """Give the sites ``(sites_y[k], sites_x[k])`` label ``new``, one exact copy at a time.
 
     Each site goes through :func:`~potts.sweep.apply_copy`, so every cache stays what a rebuild
     gives. A free slot (area 0) has no centroid: its first site is placed against a phantom
     copy of itself, removed right after (integer sums, exact). Returns B.
     """
+    labels, _, area, _, sum_x, sum_y = arrays[:6]
     for k in range(sites_y.size):
         y = sites_y[k]
         x = sites_x[k]
@@ -316,27 +298,7 @@ def relabel_sites(
             area[new] = 1
             sum_x[new] = x
             sum_y[new] = y
-        n_boundary = apply_copy(
-            labels,
-            area,
-            perimeter,
-            sum_x,
-            sum_y,
-            unlike_count,
-            boundary_sites,
-            position_in_set,
-            n_boundary,
-            stencil_dy,
-            stencil_dx,
-            wrap_y,
-            wrap_x,
-            ring_dy,
-            ring_dx,
-            y,
-            x,
-            old,
-            new,
-        )
+        n_boundary = apply_copy(arrays, tables, n_boundary, y, x, old, new)
         if phantom:
             area[new] -= 1
             sum_x[new] -= x
@@ -349,21 +311,9 @@ def relabel(state: PottsState, lattice: Lattice, sites: np.ndarray, new: int) ->
     sites = np.asarray(sites, dtype=np.int64).reshape(-1, 2)
     state.n_boundary = int(
         relabel_sites(
-            state.labels,
-            state.area,
-            state.perimeter,
-            state.sum_x,
-            state.sum_y,
-            state.unlike_count,
-            state.boundary_sites,
-            state.position_in_set,
+            state.kernel_arrays(),
+            lattice.tables(),
             state.n_boundary,
-            lattice.stencil[:, 0].copy(),
-            lattice.stencil[:, 1].copy(),
-            lattice.wrap_y,
-            lattice.wrap_x,
-            RING[:, 0].copy(),
-            RING[:, 1].copy(),
             sites[:, 0].copy(),
             sites[:, 1].copy(),
             np.int32(new),  # the labels' own type, as in the sweep

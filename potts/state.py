@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .lattice import RING, Lattice
+from .lattice import RING, Lattice, pad_labels
 
 
 def nearest_image(coordinate: np.ndarray, reference: np.ndarray, period: int) -> np.ndarray:
@@ -54,6 +54,11 @@ class PottsState:
         The channel mode's bookkeeping (:func:`potts.channel.new_ledger`): bubble identities,
         the x shift of each recycled label, recycled count and area, LB exit time. None in the
         periodic mode.
+    padded_labels : ndarray of int32, shape ((ny + 6) * (nx + 6),)
+        The labels with their periodic border, flat (:func:`potts.lattice.pad_labels`): what the
+        kernels read. Built from ``labels`` when not given, kept equal by every copy kernel,
+        never saved (rebuilt on load). Code that writes ``labels`` directly must rebuild it
+        (:meth:`repad`).
     """
 
     labels: np.ndarray
@@ -68,6 +73,33 @@ class PottsState:
     time: float = 0.0
     rng_state: dict[str, Any] | None = field(default=None, repr=False)
     channel: dict[str, Any] | None = field(default=None, repr=False)
+    padded_labels: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.padded_labels is None:
+            self.repad()
+
+    def repad(self) -> None:
+        """Rebuild ``padded_labels`` from ``labels``."""
+        self.padded_labels = pad_labels(self.labels)
+
+    def kernel_arrays(self) -> tuple:
+        """The arrays every copy kernel updates, as one tuple (see ``sweep.apply_copy``).
+
+        ``(labels, padded_labels, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites,
+        position_in_set)``, the arrays themselves (updated in place), not copies.
+        """
+        return (
+            self.labels,
+            self.padded_labels,
+            self.area,
+            self.perimeter,
+            self.sum_x,
+            self.sum_y,
+            self.unlike_count,
+            self.boundary_sites,
+            self.position_in_set,
+        )
 
     @classmethod
     def from_labels(
@@ -215,7 +247,7 @@ class PottsState:
         )
         errors = [
             name
-            for name in ("area", "perimeter", "sum_x", "sum_y", "unlike_count")
+            for name in ("padded_labels", "area", "perimeter", "sum_x", "sum_y", "unlike_count")
             if not np.array_equal(getattr(self, name), getattr(fresh, name))
         ]
         members = np.sort(self.boundary_sites[: self.n_boundary])

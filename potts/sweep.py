@@ -23,6 +23,19 @@ with probability B/N and does nothing otherwise. Conditioned on a hit the target
 the boundary set, so the sequence of states is the same Markov chain, and the mean number of
 random-site attempts per boundary attempt is N/B, i.e. 1/B MCS (tests/potts/test_sweep.py).
 
+What makes an attempt cheap
+---------------------------
+* Labels are read from the padded copy (:mod:`potts.lattice`): a neighbour is one load at a fixed
+  offset.
+* One random number per attempt (:mod:`potts.draws`): target, source and acceptance number are
+  disjoint bit fields of it, so an attempt costs one draw whether or not it needs the Metropolis
+  test, and draw i always belongs to attempt i.
+* Attempts are independent of the future draws, so the kernel reads them ahead: at attempt i it
+  hints the boundary-set entry of attempt i + 16 and, on lattices larger than the core's cache,
+  the label rows around the site of attempt i + 8. The cache misses of several attempts then
+  overlap instead of queueing (2.2x at 4096^2). A hint is not a load; the states are what they
+  would be without it.
+
 Building only what is listed
 ----------------------------
 The kernel receives one parameter tuple per slot of :data:`potts.terms.compose.SLOTS`, ``None``
@@ -40,7 +53,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numba import njit
 
-from .lattice import RING, Lattice
+from .draws import stream_key, stream_uniform
+from .lattice import HALO, Lattice
 from .prefetch import prefetch
 from .state import PottsState
 from .terms.base import HamiltonianTerm
@@ -100,8 +114,9 @@ RING_KEEPS_CONNECTED = np.array([ring_run_rule(pattern) for pattern in range(256
 
 
 @njit(cache=True, inline="always")
-def keeps_bubbles_connected(labels, wrap_y, wrap_x, ring_dy, ring_dx, y, x, old, new):
-    """Local test that copying ``new`` into (y, x) keeps both bubbles 4-connected.
+def keeps_bubbles_connected(padded, ring_offsets, centre, old, new):
+    """Local test that copying ``new`` into the site at padded index ``centre`` (holding ``old``)
+    keeps both bubbles 4-connected.
 
     Losing bubble: walk the ring of the 8 nearest sites (consecutive ring sites are 4-adjacent)
     and count the runs of ``old`` sites that contain an edge neighbour of i; if there is at most
@@ -116,7 +131,7 @@ def keeps_bubbles_connected(labels, wrap_y, wrap_x, ring_dy, ring_dx, y, x, old,
     gains_by_edge = False
     same_as_old = 0
     for k in range(8):
-        label = labels[wrap_y[y + ring_dy[k] + 3], wrap_x[x + ring_dx[k] + 3]]
+        label = padded[centre + ring_offsets[k]]
         if label == old:
             same_as_old |= 1 << k
         if k % 2 == 0 and label == new:
@@ -125,76 +140,23 @@ def keeps_bubbles_connected(labels, wrap_y, wrap_x, ring_dy, ring_dx, y, x, old,
 
 
 @njit(cache=True, inline="always")
-def apply_copy(
-    labels,
-    area,
-    perimeter,
-    sum_x,
-    sum_y,
-    unlike_count,
-    boundary_sites,
-    position_in_set,
-    n_boundary,
-    stencil_dy,
-    stencil_dx,
-    wrap_y,
-    wrap_x,
-    ring_dy,
-    ring_dx,
-    y,
-    x,
-    old,
-    new,
-):
-    """Copy ``new`` into site (y, x) (holding ``old``) and update every cache; returns B."""
-    ny, nx = labels.shape
-    # Each bubble receives or loses the site at the image nearest to its own centroid.
-    for bubble, sign in ((old, -1.0), (new, 1.0)):
-        centroid_x = sum_x[bubble] / area[bubble]
-        centroid_y = sum_y[bubble] / area[bubble]
-        sum_x[bubble] += sign * (x + nx * math.floor((centroid_x - x) / nx + 0.5))
-        sum_y[bubble] += sign * (y + ny * math.floor((centroid_y - y) / ny + 0.5))
-    area[old] -= 1
-    area[new] += 1
-    for k in range(stencil_dy.size):
-        label = labels[wrap_y[y + stencil_dy[k] + 3], wrap_x[x + stencil_dx[k] + 3]]
-        if label != old:
-            perimeter[old] -= 1
-            perimeter[label] -= 1
-        if label != new:
-            perimeter[new] += 1
-            perimeter[label] += 1
-    labels[y, x] = new
-    site = y * nx + x
-    count_here = 0
-    for k in range(8):
-        ry = wrap_y[y + ring_dy[k] + 3]
-        rx = wrap_x[x + ring_dx[k] + 3]
-        label = labels[ry, rx]
-        count_here += int(label != new)
-        change = int(label != new) - int(label != old)
-        if change != 0:
-            neighbour = ry * nx + rx
-            before = unlike_count[ry, rx]
-            unlike_count[ry, rx] = before + change
-            if before == 0:
-                boundary_sites[n_boundary] = neighbour
-                position_in_set[neighbour] = n_boundary
-                n_boundary += 1
-            elif before + change == 0:
-                slot = position_in_set[neighbour]
-                last = boundary_sites[n_boundary - 1]
-                boundary_sites[slot] = last
-                position_in_set[last] = slot
-                position_in_set[neighbour] = -1
-                n_boundary -= 1
-    before = unlike_count[y, x]
-    unlike_count[y, x] = count_here
-    if before == 0 and count_here > 0:
+def _write_label(padded, padded_width, ny, nx, y, x, new):
+    """Set site (y, x) to ``new`` in the padded labels, at every image inside the border."""
+    for image_y in (y, y + ny, y - ny):
+        if -HALO <= image_y < ny + HALO:
+            for image_x in (x, x + nx, x - nx):
+                if -HALO <= image_x < nx + HALO:
+                    padded[(image_y + HALO) * padded_width + image_x + HALO] = new
+
+
+@njit(cache=True, inline="always")
+def _set_membership(boundary_sites, position_in_set, n_boundary, site, was_in, is_in):
+    """Insert ``site`` into or remove it from the boundary set (swap with the last); returns B."""
+    if is_in and not was_in:
         boundary_sites[n_boundary] = site
         position_in_set[site] = n_boundary
         n_boundary += 1
-    elif before > 0 and count_here == 0:
+    elif was_in and not is_in:
         slot = position_in_set[site]
         last = boundary_sites[n_boundary - 1]
         boundary_sites[slot] = last
@@ -205,89 +167,220 @@ def apply_copy(
 
 
 @njit(cache=True)
-def metropolis_sweep(
+def apply_copy(arrays, tables, n_boundary, y, x, old, new):
+    """Copy ``new`` into site (y, x) (holding ``old``) and update every cache; returns B.
+
+    ``arrays`` is :meth:`PottsState.kernel_arrays`, ``tables`` :meth:`Lattice.tables`.
+    """
+    labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position = arrays
+    padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx = tables
+    return _apply_copy(
+        labels,
+        padded,
+        area,
+        perimeter,
+        sum_x,
+        sum_y,
+        unlike_count,
+        boundary_sites,
+        position,
+        padded_width,
+        stencil_offsets,
+        ring_offsets,
+        wrap_y,
+        wrap_x,
+        ring_dy,
+        ring_dx,
+        n_boundary,
+        y,
+        x,
+        old,
+        new,
+    )
+
+
+@njit(cache=True, inline="always")
+def _apply_copy(
     labels,
+    padded,
     area,
     perimeter,
     sum_x,
     sum_y,
     unlike_count,
     boundary_sites,
-    position_in_set,
+    position,
+    padded_width,
+    stencil_offsets,
+    ring_offsets,
+    wrap_y,
+    wrap_x,
+    ring_dy,
+    ring_dx,
+    n_boundary,
+    y,
+    x,
+    old,
+    new,
+):
+    """:func:`apply_copy` on the unpacked arrays, the form the sweep inlines.
+
+    numba 0.68 miscompiled this body when it was inlined (``inline="always"``) with the two
+    tuples as arguments: a site's unlike count came out stale after some copies
+    (tests/potts/test_sweep.py checks every cache after long runs). Unpacked, it is exact.
+    """
+    ny, nx = labels.shape
+    # Each bubble receives or loses the site at the image nearest to its own centroid.
+    for bubble, sign in ((old, -1.0), (new, 1.0)):
+        centroid_x = sum_x[bubble] / area[bubble]
+        centroid_y = sum_y[bubble] / area[bubble]
+        sum_x[bubble] += sign * (x + nx * math.floor((centroid_x - x) / nx + 0.5))
+        sum_y[bubble] += sign * (y + ny * math.floor((centroid_y - y) / ny + 0.5))
+    area[old] -= 1
+    area[new] += 1
+    centre = (y + HALO) * padded_width + x + HALO
+    for j in range(stencil_offsets.size):
+        label = padded[centre + stencil_offsets[j]]
+        if label != old:
+            perimeter[old] -= 1
+            perimeter[label] -= 1
+        if label != new:
+            perimeter[new] += 1
+            perimeter[label] += 1
+    labels[y, x] = new
+    _write_label(padded, padded_width, ny, nx, y, x, new)
+    count_here = 0
+    for j in range(8):
+        label = padded[centre + ring_offsets[j]]
+        count_here += int(label != new)
+        change = int(label != new) - int(label != old)
+        if change != 0:
+            ring_y = wrap_y[y + ring_dy[j] + HALO]
+            ring_x = wrap_x[x + ring_dx[j] + HALO]
+            before = unlike_count[ring_y, ring_x]
+            unlike_count[ring_y, ring_x] = before + change
+            n_boundary = _set_membership(
+                boundary_sites,
+                position,
+                n_boundary,
+                ring_y * nx + ring_x,
+                before > 0,
+                before + change > 0,
+            )
+    before = unlike_count[y, x]
+    unlike_count[y, x] = count_here
+    return _set_membership(
+        boundary_sites, position, n_boundary, y * nx + x, before > 0, count_here > 0
+    )
+
+
+# Look-ahead of the sweep, in attempts: the boundary-set entry of attempt i + LOOKAHEAD and the
+# label rows around the site of attempt i + LOOKAHEAD / 2 are requested at attempt i (a power of
+# two: the ring buffer of draws is indexed modulo it).
+LOOKAHEAD = 16
+# Padded lattices above this many sites get the label-row hints: below, the labels stay in the
+# core's cache and the hints cost more (2 ns per attempt at 256^2) than they save.
+PREFETCH_ROWS_ABOVE = 1 << 17
+
+
+@njit(cache=True, inline="always")
+def site_row(site, inverse_nx):
+    """``site // nx`` for a flat index ``0 <= site < ny * nx`` without an integer division.
+
+    ``(site + 1/2) / nx`` lies at least ``1 / (2 nx)`` from an integer, far above the rounding
+    error of the product (about ``ny * 2^-52``) whenever ``ny * nx < 2^51``; every lattice has
+    fewer than 2^31 sites. Saves a 64-bit division (tens of cycles) per attempt.
+    """
+    return int((site + 0.5) * inverse_nx)
+
+
+@njit(cache=True, inline="always")
+def _hint_rows(padded, row_hints, centre):
+    for k in range(row_hints.size):
+        prefetch(padded, centre + row_hints[k])
+
+
+@njit(cache=True)
+def metropolis_sweep(
+    arrays,
+    tables,
     n_boundary,
     time,
     end_time,
     max_attempts,
     temperature,
-    stencil_dy,
-    stencil_dx,
-    wrap_y,
-    wrap_x,
-    ring_dy,
-    ring_dx,
-    rng,
+    key,
+    row_hints,
     boundary_sampling,
     connectivity,
     params,
 ):
     """Copy attempts until ``time >= end_time`` or ``max_attempts``; arrays updated in place.
 
-    ``params`` holds one parameter tuple (or None) per slot of ``SLOTS``; ``connectivity`` is
-    True or None; ``boundary_sampling`` is a bool. Returns ``(n_boundary, time, attempts,
-    accepted)``.
+    ``arrays`` is :meth:`PottsState.kernel_arrays`, ``tables`` :meth:`Lattice.tables`; ``key``
+    the stream of :func:`potts.draws.stream_uniform` (draw i belongs to attempt i); ``row_hints``
+    the padded offsets to hint around an upcoming site (empty: no hints); ``params`` one
+    parameter tuple (or None) per slot of ``SLOTS``; ``connectivity`` True or None;
+    ``boundary_sampling`` a bool. Returns ``(n_boundary, time, attempts, accepted)``.
     """
+    labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position = arrays
+    padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx = tables
     ny, nx = labels.shape
     n_sites = ny * nx
+    inverse_nx = 1.0 / nx
+    mask = LOOKAHEAD - 1
+    # The draws of the next LOOKAHEAD attempts, and their data requested (hints only: a hint
+    # never changes a result, and the set may change before the attempt comes).
+    upcoming = np.empty(LOOKAHEAD)
+    for ahead in range(LOOKAHEAD):
+        upcoming[ahead] = stream_uniform(key, ahead)
     attempts = 0
     accepted = 0
-    # The stream is read one number ahead: the draw after the target is made as soon as the
-    # target is known, so that its latency (and the cache miss of the boundary-set entry it
-    # picks, hinted) overlaps the current attempt: +7-11 % at 256^2-4096^2. It is the acceptance
-    # number if this attempt needs one and the next target otherwise, so the numbers are used in
-    # the same order as drawing each when needed, and none is drawn unless an attempt follows
-    # (B > 0 stays so once it is: two labels always meet somewhere). Same draws, same states.
-    another_attempt = (
-        time < end_time and attempts < max_attempts and (n_boundary > 0 or not boundary_sampling)
-    )
-    ahead = rng.random() if another_attempt else 0.0
     while time < end_time and attempts < max_attempts:
-        # One uniform draw picks both the target (integer part) and the source among the
-        # 8 nearest (the next 3 bits of the fraction: with N < 2^31, >= 22 bits remain).
+        # One draw per attempt: its integer part (times B or N) is the target, the next 3 bits
+        # of the fraction the source among the 8 nearest, the rest the acceptance number.
         if boundary_sampling:
             if n_boundary == 0:
                 break
-            draw = ahead * n_boundary
+            draw = upcoming[attempts & mask] * n_boundary
             index = int(draw)
             site = boundary_sites[index]
             time += 1.0 / n_boundary
-            another_attempt = time < end_time and attempts + 1 < max_attempts
-            if another_attempt:
-                ahead = rng.random()
-                prefetch(boundary_sites, int(ahead * n_boundary))
+            later = stream_uniform(key, attempts + LOOKAHEAD)
+            upcoming[attempts & mask] = later
+            prefetch(boundary_sites, int(later * n_boundary))
+            if row_hints.size > 0:
+                soon = boundary_sites[
+                    int(upcoming[(attempts + LOOKAHEAD // 2) & mask] * n_boundary)
+                ]
+                soon_y = site_row(soon, inverse_nx)
+                _hint_rows(padded, row_hints, soon + soon_y * 2 * HALO + HALO * padded_width + HALO)
         else:
-            draw = ahead * n_sites
+            draw = upcoming[attempts & mask] * n_sites
             index = int(draw)
             site = index
             time += 1.0 / n_sites
-            another_attempt = time < end_time and attempts + 1 < max_attempts
-            if another_attempt:
-                ahead = rng.random()
-                prefetch(labels, int(ahead * n_sites))
-        k = int((draw - index) * 8.0)
+            upcoming[attempts & mask] = stream_uniform(key, attempts + LOOKAHEAD)
+            if row_hints.size > 0:
+                soon = int(upcoming[(attempts + LOOKAHEAD // 2) & mask] * n_sites)
+                soon_y = site_row(soon, inverse_nx)
+                _hint_rows(padded, row_hints, soon + soon_y * 2 * HALO + HALO * padded_width + HALO)
         attempts += 1
-        y = site // nx
+        fraction = (draw - index) * 8.0
+        k = int(fraction)
+        y = site_row(site, inverse_nx)
         x = site - y * nx
-        new = labels[wrap_y[y + ring_dy[k] + 3], wrap_x[x + ring_dx[k] + 3]]
-        old = labels[y, x]
+        centre = site + y * 2 * HALO + HALO * padded_width + HALO
+        new = padded[centre + ring_offsets[k]]
+        old = padded[centre]
         if new == old or area[old] == 1:
             continue
         energy_change = composed_delta(
-            labels,
+            padded,
+            centre,
             area,
             sum_x,
             sum_y,
-            wrap_y,
-            wrap_x,
             y,
             x,
             old,
@@ -302,33 +395,32 @@ def metropolis_sweep(
         if energy_change > 0.0:
             if temperature <= 0.0:
                 continue
-            if another_attempt:
-                uniform = ahead
-                ahead = rng.random()
-            else:
-                uniform = rng.random()
-            if uniform >= math.exp(-energy_change / temperature):
+            # The acceptance number: the draw's bits below the target and the source, uniform on
+            # a grid of 2^-(50 - log2 B): finer than 1e-7 for any B < 2^26.
+            if fraction - k >= math.exp(-energy_change / temperature):
                 continue
         if connectivity is not None and not keeps_bubbles_connected(
-            labels, wrap_y, wrap_x, ring_dy, ring_dx, y, x, old, new
+            padded, ring_offsets, centre, old, new
         ):
             continue
-        n_boundary = apply_copy(
+        n_boundary = _apply_copy(
             labels,
+            padded,
             area,
             perimeter,
             sum_x,
             sum_y,
             unlike_count,
             boundary_sites,
-            position_in_set,
-            n_boundary,
-            stencil_dy,
-            stencil_dx,
+            position,
+            padded_width,
+            stencil_offsets,
+            ring_offsets,
             wrap_y,
             wrap_x,
             ring_dy,
             ring_dx,
+            n_boundary,
             y,
             x,
             old,
@@ -336,6 +428,22 @@ def metropolis_sweep(
         )
         accepted += 1
     return n_boundary, time, attempts, accepted
+
+
+def row_hints(lattice: Lattice) -> np.ndarray:
+    """Padded offsets whose cache lines hold the energy stencil of a site: rows -r..r, columns
+    -r and +r (r the stencil's reach); empty below :data:`PREFETCH_ROWS_ABOVE` sites."""
+    if lattice.n_sites <= PREFETCH_ROWS_ABOVE:
+        return np.zeros(0, dtype=np.int64)
+    reach = int(np.abs(lattice.stencil).max())
+    return np.array(
+        [
+            dy * lattice.padded_width + dx
+            for dy in range(-reach, reach + 1)
+            for dx in (-reach, reach)
+        ],
+        dtype=np.int64,
+    )
 
 
 class Sweep:
@@ -390,10 +498,8 @@ class Sweep:
             term.delta_kernel()  # the term's entry point: counted, so tests see what is built
             self._slots.append(SLOTS.index(term.name))
         self._loop = metropolis_sweep if compiled else plain_python(metropolis_sweep)
-        self._ring_dy = RING[:, 0].copy()
-        self._ring_dx = RING[:, 1].copy()
-        self._stencil_dy = lattice.stencil[:, 0].copy()
-        self._stencil_dx = lattice.stencil[:, 1].copy()
+        self._tables = lattice.tables()
+        self._row_hints = row_hints(lattice)
 
     def run(
         self,
@@ -412,31 +518,26 @@ class Sweep:
         slots: list[tuple | None] = [None] * len(SLOTS)
         for slot, term in zip(self._slots, self.terms, strict=True):
             slots[slot] = term.parameters()
-        n_boundary, time, attempts, accepted = self._loop(
-            state.labels,
-            state.area,
-            state.perimeter,
-            state.sum_x,
-            state.sum_y,
-            state.unlike_count,
-            state.boundary_sites,
-            state.position_in_set,
+        arguments = (
+            state.kernel_arrays(),
+            self._tables,
             state.n_boundary,
             state.time,
             state.time + duration,
             max_attempts,
             self.temperature,
-            self._stencil_dy,
-            self._stencil_dx,
-            self.lattice.wrap_y,
-            self.lattice.wrap_x,
-            self._ring_dy,
-            self._ring_dx,
-            rng,
+            stream_key(rng),
+            self._row_hints,
             self.sampling == "boundary",
             True if self.connectivity else None,
             tuple(slots),
         )
+        if self.compiled:
+            n_boundary, time, attempts, accepted = self._loop(*arguments)
+        else:
+            # The stream's uint64 arithmetic wraps by design (potts.draws).
+            with np.errstate(over="ignore"):
+                n_boundary, time, attempts, accepted = self._loop(*arguments)
         state.n_boundary = int(n_boundary)
         state.time = float(time)
         return int(attempts), int(accepted)

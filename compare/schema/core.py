@@ -150,6 +150,17 @@ COMPARE = {
         "float", 0.15, low=0.005, high=2.0, doc="bisect the threshold until (hi - lo)/lo < this"
     ),
     "max_runs": Key("int", 14, low=2, high=200, doc="run budget of one threshold search"),
+    "seeds_per_velocity": Key(
+        "int",
+        1,
+        low=1,
+        high=64,
+        doc=(
+            "runs per v0 of a threshold search, with foam.seed, foam.seed + 1, ...; the v0 "
+            "migrates when more than half of them do (the Potts classification is stochastic "
+            "near threshold; the vertex model is deterministic on a hexagonal foam)"
+        ),
+    ),
     "velocity_factors": Key(
         "list",
         [1.25, 1.6, 2.2, 3.2],

@@ -24,7 +24,7 @@ from .base import HamiltonianTerm
 
 
 @njit(cache=True, inline="always")
-def area_delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
+def area_delta(padded, centre, area, sum_x, sum_y, y, x, old, new, params):
     """lambda * [(a'+1-A')^2 - (a'-A')^2 + (a-1-A)^2 - (a-A)^2] for gaining s', losing s."""
     target_area, stiffness = params
     gain = 2.0 * (area[new] - target_area[new]) + 1.0
@@ -33,7 +33,7 @@ def area_delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, param
 
 
 @njit(cache=True, inline="always")
-def area_delta_with_medium(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
+def area_delta_with_medium(padded, centre, area, sum_x, sum_y, y, x, old, new, params):
     """As :func:`area_delta`, without the half of the copy that involves the medium."""
     target_area, stiffness, free_label = params
     change = 0.0

@@ -17,9 +17,10 @@ class HamiltonianTerm:
     """One term of the Hamiltonian H.
 
     A term provides a plain-NumPy :meth:`energy` (the reference) and an ``@njit`` delta kernel for
-    the copy of label ``new`` into site ``(y, x)`` currently holding ``old``, with the signature::
+    the copy of label ``new`` into site ``(y, x)`` (index ``centre`` of the padded labels,
+    :mod:`potts.lattice`) currently holding ``old``, with the signature::
 
-        delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params) -> float
+        delta(padded, centre, area, sum_x, sum_y, y, x, old, new, params) -> float
 
     ``params`` is the tuple returned by :meth:`parameters`, passed at call time (so a term may
     change its coefficients between sweeps without recompiling). The kernel is evaluated before

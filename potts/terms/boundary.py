@@ -20,16 +20,12 @@ from .base import HamiltonianTerm
 
 
 @njit(cache=True, inline="always")
-def boundary_delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
-    """J * (unlike pairs after - unlike pairs before) around site (y, x).
-
-    The wrap tables are used everywhere, not only at the edges: a branch to direct offsets for
-    interior sites measured 2-3x slower (it defeats LLVM's unrolling of this loop).
-    """
-    stencil_dy, stencil_dx, coupling = params
+def boundary_delta(padded, centre, area, sum_x, sum_y, y, x, old, new, params):
+    """J * (unlike pairs after - unlike pairs before) around the site at padded index ``centre``."""
+    stencil_offsets, coupling = params
     change = 0
-    for k in range(stencil_dy.size):
-        neighbour = labels[wrap_y[y + stencil_dy[k] + 3], wrap_x[x + stencil_dx[k] + 3]]
+    for j in range(stencil_offsets.size):
+        neighbour = padded[centre + stencil_offsets[j]]
         change += int(neighbour != new) - int(neighbour != old)
     return coupling * change
 
@@ -62,8 +58,7 @@ class BoundaryEnergy(HamiltonianTerm):
         return self.coupling * ordered_pairs / 2
 
     def parameters(self) -> tuple:
-        stencil = self.lattice.stencil
-        return (stencil[:, 0].copy(), stencil[:, 1].copy(), self.coupling)
+        return (self.lattice.stencil_offsets, self.coupling)
 
     def _kernel(self) -> Callable:
         return boundary_delta

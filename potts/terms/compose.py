@@ -38,12 +38,12 @@ _MEDIUM_AREA = (area_delta_with_medium,)
 
 
 @njit(inline="always")
-def _absent(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
+def _absent(padded, centre, area, sum_x, sum_y, y, x, old, new, params):
     return 0.0
 
 
 def composed_delta(
-    labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive, wall
+    padded, centre, area, sum_x, sum_y, y, x, old, new, boundary, area_term, drive, wall
 ):
     """Sum of the deltas of the filled slots (plain-Python version, used by the reference)."""
     total = 0.0
@@ -52,15 +52,13 @@ def composed_delta(
         if slot == 1 and params is not None and len(params) == 3:
             kernel = _MEDIUM_AREA[0]
         if params is not None:
-            total += kernel.py_func(
-                labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params
-            )
+            total += kernel.py_func(padded, centre, area, sum_x, sum_y, y, x, old, new, params)
     return total
 
 
 @overload(composed_delta, inline="always")
 def _composed_delta_for_types(
-    labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive, wall
+    padded, centre, area, sum_x, sum_y, y, x, old, new, boundary, area_term, drive, wall
 ):
     first, second, third, fourth = (
         _absent if isinstance(slot, (types.NoneType, types.Omitted)) else kernel
@@ -70,13 +68,13 @@ def _composed_delta_for_types(
         second = area_delta_with_medium
 
     def implementation(
-        labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary, area_term, drive, wall
+        padded, centre, area, sum_x, sum_y, y, x, old, new, boundary, area_term, drive, wall
     ):
         return (
-            first(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, boundary)
-            + second(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, area_term)
-            + third(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, drive)
-            + fourth(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, wall)
+            first(padded, centre, area, sum_x, sum_y, y, x, old, new, boundary)
+            + second(padded, centre, area, sum_x, sum_y, y, x, old, new, area_term)
+            + third(padded, centre, area, sum_x, sum_y, y, x, old, new, drive)
+            + fourth(padded, centre, area, sum_x, sum_y, y, x, old, new, wall)
         )
 
     return implementation

@@ -26,7 +26,7 @@ from .base import HamiltonianTerm
 
 
 @njit(cache=True, inline="always")
-def drive_delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
+def drive_delta(padded, centre, area, sum_x, sum_y, y, x, old, new, params):
     """-F_s' dX_s' - F_s dX_s with exact centroid changes, the site at each bubble's image."""
     force_x, period_x, inverse_period_x = params
     centroid_new = sum_x[new] / area[new]

@@ -26,16 +26,16 @@ from .base import HamiltonianTerm
 
 
 @njit(cache=True, inline="always")
-def wall_delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, params):
+def wall_delta(padded, centre, area, sum_x, sum_y, y, x, old, new, params):
     """+inf for a copy that involves the wall label; otherwise J_w * (change of n_bw)."""
-    wall_label, medium_label, coupling, stencil_dy, stencil_dx = params
+    wall_label, medium_label, coupling, stencil_offsets = params
     if old == wall_label or new == wall_label:
         return np.inf
     if old != medium_label and new != medium_label:
         return 0.0  # bubble to bubble: every wall neighbour stays a bubble-wall pair
     walls = 0
-    for k in range(stencil_dy.size):
-        if labels[wrap_y[y + stencil_dy[k] + 3], wrap_x[x + stencil_dx[k] + 3]] == wall_label:
+    for k in range(stencil_offsets.size):
+        if padded[centre + stencil_offsets[k]] == wall_label:
             walls += 1
     # The site turns from medium into bubble (+1 per wall neighbour) or back (-1).
     sign = 1.0 if old == medium_label else -1.0
@@ -91,14 +91,7 @@ class WallEnergy(HamiltonianTerm):
         return self.coupling * ordered_pairs
 
     def parameters(self) -> tuple:
-        stencil = self.lattice.stencil
-        return (
-            self.wall_label,
-            self.medium_label,
-            self.coupling,
-            stencil[:, 0].copy(),
-            stencil[:, 1].copy(),
-        )
+        return (self.wall_label, self.medium_label, self.coupling, self.lattice.stencil_offsets)
 
     def _kernel(self) -> Callable:
         return wall_delta

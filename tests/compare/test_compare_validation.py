@@ -44,7 +44,11 @@ def test_threshold_regression(entry, options):
     """
     result = model_threshold(_reference_scene(entry), entry["model"], options)
     recorded = entry["v_threshold"]
-    tolerance = REFERENCE["relative_tolerance"]
+    # The Potts threshold is a vote of seeded runs, still a random variable: its own tolerance
+    # is the measured seed-to-seed spread (the JSON's "about").
+    tolerance = REFERENCE[
+        "potts_relative_tolerance" if entry["model"] == "potts" else "relative_tolerance"
+    ]
     assert abs(math.log(result.v_threshold / recorded)) < math.log(1 + tolerance), (
         f"{entry['name']}: v_threshold {result.v_threshold:.4g} against recorded {recorded:.4g}"
     )

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from compare import experiments
-from compare.experiments import SweepOptions, size_ratio, size_scan
+from compare.experiments import SweepOptions, majority, size_ratio, size_scan
 from compare.scene import load_scene
 from compare.threshold import RunEvidence
 
 
-def _synthetic(scene, model, velocities, options):
+def _synthetic(scene, model, velocities, options, seeds=1):
     """Threshold v* = 0.05 (D/d)^-3; an LB below 5 areas never migrates."""
     ratio = scene["large_bubble.area_ratio"]
     v_star = 0.05 * size_ratio(scene) ** -3.0
@@ -42,3 +42,17 @@ def test_size_scan_fits_the_exponent_and_keeps_sizes_without_a_bracket(monkeypat
     assert np.allclose(found["v_threshold"], expected, rtol=0.02)
     assert fit.exponent == pytest.approx(-3.0, abs=0.05)
     assert table["cpu_seconds"].sum() == table["runs"].sum()  # 1 s per synthetic run
+
+
+def test_majority_votes_and_takes_the_scatter_of_the_seeds():
+    runs = [
+        RunEvidence(0.1, migrating, velocity, 0.001, {"t1_lb_in_window": 2, "wall_seconds": 1.0})
+        for migrating, velocity in ((True, 0.03), (False, 0.01), (True, 0.05))
+    ]
+    vote = majority(runs)
+    assert vote.migrating and not majority(runs[:2]).migrating  # 2 of 3; a tie is not a majority
+    assert vote.lb_relative_velocity == pytest.approx(0.03)
+    # The seeds scatter (std 0.02) far more than each run's own error (0.001) says.
+    assert vote.stderr == pytest.approx(0.02 / np.sqrt(3))
+    assert vote.details["seed_votes"] == [True, False, True]
+    assert vote.details["t1_lb_in_window"] == 6

@@ -87,27 +87,8 @@ def disc(shape: tuple[int, int], radius: float, angle: float = 0.0, aspect: floa
 
 def apply_copy_to_state(state, lattice, y: int, x: int, old: int, new: int) -> None:
     """Copy ``new`` into site (y, x) with the kernel's plain-Python body, caches updated."""
-    from potts.lattice import RING
-    from potts.sweep import apply_copy
+    from potts.sweep import apply_copy, plain_python
 
-    state.n_boundary = apply_copy.py_func(
-        state.labels,
-        state.area,
-        state.perimeter,
-        state.sum_x,
-        state.sum_y,
-        state.unlike_count,
-        state.boundary_sites,
-        state.position_in_set,
-        state.n_boundary,
-        lattice.stencil[:, 0],
-        lattice.stencil[:, 1],
-        lattice.wrap_y,
-        lattice.wrap_x,
-        RING[:, 0],
-        RING[:, 1],
-        y,
-        x,
-        old,
-        new,
+    state.n_boundary = plain_python(apply_copy)(
+        state.kernel_arrays(), lattice.tables(), state.n_boundary, y, x, old, new
     )

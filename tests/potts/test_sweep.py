@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numba import types
 
-from potts.lattice import RING, Lattice
+from potts.lattice import HALO, RING, Lattice
 from potts.model import PottsModel, PottsParameters
 from potts.observables import component_count, max_component_count
 from potts.state import PottsState
@@ -156,7 +156,7 @@ def test_local_connectivity_test_is_sufficient(random_foam):
         ring = {int(labels[(y + dy) % lattice.ny, (x + dx) % lattice.nx]) for dy, dx in RING}
         for new in ring - {old}:
             ok = keeps_bubbles_connected(
-                labels, lattice.wrap_y, lattice.wrap_x, RING[:, 0], RING[:, 1], y, x, old, new
+                state.padded_labels, lattice.ring_offsets, lattice.padded_index(y, x), old, new
             )
             if not ok:
                 refused += 1
@@ -258,3 +258,38 @@ def test_t1_pairing_joins_a_loss_and_a_nearby_gain():
     events = pair_t1_events(changes, (100, 50), max_time=50.0, max_distance=5.0)
     rows = [(e["bubble_a"], e["bubble_b"], e["bubble_c"], e["bubble_d"]) for e in events]
     assert rows == [(1, 2, 3, 4), (-1, -1, 5, 6), (7, 8, 9, 10)]
+
+
+@pytest.mark.parametrize("sampling", ["boundary", "random"])
+def test_cache_hints_never_change_the_states(random_foam, monkeypatch, sampling):
+    # The label-row hints run only on large lattices; forced on here, the run must be the same
+    # bit for bit, and so must the plain-Python twin's (whose prefetch does nothing).
+    lattice = Lattice(*random_foam.shape, 4)
+    start = PottsState.from_labels(random_foam, lattice)
+    finals = []
+    for hints_above, compiled in ((1 << 40, True), (0, True), (0, False)):
+        monkeypatch.setattr("potts.sweep.PREFETCH_ROWS_ABOVE", hints_above)
+        state = start.copy()
+        sweep = Sweep(
+            lattice, _all_terms(lattice, state), 2.0, sampling=sampling, compiled=compiled
+        )
+        assert (sweep._row_hints.size > 0) == (hints_above == 0)
+        sweep.run(state, np.random.default_rng(3), duration=1e9, max_attempts=3000)
+        finals.append(state)
+    for other in finals[1:]:
+        assert np.array_equal(finals[0].labels, other.labels)
+        assert np.array_equal(finals[0].sum_x, other.sum_x) and finals[0].time == other.time
+    assert finals[0].consistency_errors(lattice) == []
+
+
+def test_padded_labels_follow_copies_across_the_periodic_edges(random_foam):
+    # Copies at the edges write the site's images in the border; a long hot run crosses the
+    # edges many times and the padded copy must still be the padding of the labels.
+    lattice = Lattice(*random_foam.shape, 6)
+    state = PottsState.from_labels(random_foam, lattice)
+    edge_labels = np.concatenate([state.labels[[0, -1]].ravel(), state.labels[:, [0, -1]].ravel()])
+    Sweep(lattice, _all_terms(lattice, state), 3.0).run(state, np.random.default_rng(8), 40.0)
+    moved = np.concatenate([state.labels[[0, -1]].ravel(), state.labels[:, [0, -1]].ravel()])
+    assert np.count_nonzero(moved != edge_labels) > 20  # the edges really changed
+    assert np.array_equal(state.padded_labels, np.pad(state.labels, HALO, mode="wrap").ravel())
+    assert state.consistency_errors(lattice) == []

@@ -14,15 +14,14 @@ from .foams import apply_copy_to_state
 
 
 @njit(cache=True)
-def compiled_delta(labels, area, sum_x, sum_y, wrap_y, wrap_x, y, x, old, new, slots):
+def compiled_delta(padded, centre, area, sum_x, sum_y, y, x, old, new, slots):
     """The composition exactly as the sweep compiles it (one specialisation per None pattern)."""
     return composed_delta(
-        labels,
+        padded,
+        centre,
         area,
         sum_x,
         sum_y,
-        wrap_y,
-        wrap_x,
         y,
         x,
         old,
@@ -77,7 +76,8 @@ def test_kernel_delta_equals_energy_difference(random_foam, names, order):
         slots = tuple(
             next((t.parameters() for t in terms if t.name == slot), None) for slot in SLOTS
         )
-        args = (state.labels, state.area, state.sum_x, state.sum_y, lattice.wrap_y, lattice.wrap_x)
+        centre = lattice.padded_index(y, x)
+        args = (state.padded_labels, centre, state.area, state.sum_x, state.sum_y)
         kernel = compiled_delta(*args, y, x, old, new, slots)
         reference = composed_delta(*args, y, x, old, new, *slots)  # the plain-Python twin
         assert kernel == pytest.approx(reference, rel=1e-12, abs=1e-12)
@@ -97,12 +97,11 @@ def test_area_delta_matches_pressure_rule(random_foam):
     pressure = term.pressures(state)
     kernel = term.delta_kernel()
     value = kernel(
-        state.labels,
+        state.padded_labels,
+        lattice.padded_index(0, 0),
         state.area,
         state.sum_x,
         state.sum_y,
-        lattice.wrap_y,
-        lattice.wrap_x,
         0,
         0,
         1,
