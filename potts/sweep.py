@@ -171,64 +171,14 @@ def apply_copy(arrays, tables, n_boundary, y, x, old, new):
     """Copy ``new`` into site (y, x) (holding ``old``) and update every cache; returns B.
 
     ``arrays`` is :meth:`PottsState.kernel_arrays`, ``tables`` :meth:`Lattice.tables`.
+
+    Called, not inlined, from the sweep: it runs for accepted copies only (a few % of the
+    attempts), and numba 0.68 miscompiled it when inlined (``inline="always"``) with the two
+    tuples as arguments: a site's unlike count came out stale after some copies
+    (tests/potts/test_sweep.py checks every cache after long runs).
     """
     labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position = arrays
     padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx = tables
-    return _apply_copy(
-        labels,
-        padded,
-        area,
-        perimeter,
-        sum_x,
-        sum_y,
-        unlike_count,
-        boundary_sites,
-        position,
-        padded_width,
-        stencil_offsets,
-        ring_offsets,
-        wrap_y,
-        wrap_x,
-        ring_dy,
-        ring_dx,
-        n_boundary,
-        y,
-        x,
-        old,
-        new,
-    )
-
-
-@njit(cache=True, inline="always")
-def _apply_copy(
-    labels,
-    padded,
-    area,
-    perimeter,
-    sum_x,
-    sum_y,
-    unlike_count,
-    boundary_sites,
-    position,
-    padded_width,
-    stencil_offsets,
-    ring_offsets,
-    wrap_y,
-    wrap_x,
-    ring_dy,
-    ring_dx,
-    n_boundary,
-    y,
-    x,
-    old,
-    new,
-):
-    """:func:`apply_copy` on the unpacked arrays, the form the sweep inlines.
-
-    numba 0.68 miscompiled this body when it was inlined (``inline="always"``) with the two
-    tuples as arguments: a site's unlike count came out stale after some copies
-    (tests/potts/test_sweep.py checks every cache after long runs). Unpacked, it is exact.
-    """
     ny, nx = labels.shape
     # Each bubble receives or loses the site at the image nearest to its own centroid.
     for bubble, sign in ((old, -1.0), (new, 1.0)):
@@ -295,6 +245,12 @@ def site_row(site, inverse_nx):
 
 
 @njit(cache=True, inline="always")
+def padded_centre(site, row, padded_width):
+    """Index in the padded labels of flat site ``site`` in row ``row``: (y + HALO) W + x + HALO."""
+    return site + row * 2 * HALO + HALO * padded_width + HALO
+
+
+@njit(cache=True, inline="always")
 def _hint_rows(padded, row_hints, centre):
     for k in range(row_hints.size):
         prefetch(padded, centre + row_hints[k])
@@ -353,8 +309,9 @@ def metropolis_sweep(
                 soon = boundary_sites[
                     int(upcoming[(attempts + LOOKAHEAD // 2) & mask] * n_boundary)
                 ]
-                soon_y = site_row(soon, inverse_nx)
-                _hint_rows(padded, row_hints, soon + soon_y * 2 * HALO + HALO * padded_width + HALO)
+                _hint_rows(
+                    padded, row_hints, padded_centre(soon, site_row(soon, inverse_nx), padded_width)
+                )
         else:
             draw = upcoming[attempts & mask] * n_sites
             index = int(draw)
@@ -363,14 +320,15 @@ def metropolis_sweep(
             upcoming[attempts & mask] = stream_uniform(key, attempts + LOOKAHEAD)
             if row_hints.size > 0:
                 soon = int(upcoming[(attempts + LOOKAHEAD // 2) & mask] * n_sites)
-                soon_y = site_row(soon, inverse_nx)
-                _hint_rows(padded, row_hints, soon + soon_y * 2 * HALO + HALO * padded_width + HALO)
+                _hint_rows(
+                    padded, row_hints, padded_centre(soon, site_row(soon, inverse_nx), padded_width)
+                )
         attempts += 1
         fraction = (draw - index) * 8.0
         k = int(fraction)
         y = site_row(site, inverse_nx)
         x = site - y * nx
-        centre = site + y * 2 * HALO + HALO * padded_width + HALO
+        centre = padded_centre(site, y, padded_width)
         new = padded[centre + ring_offsets[k]]
         old = padded[centre]
         if new == old or area[old] == 1:
@@ -403,29 +361,7 @@ def metropolis_sweep(
             padded, ring_offsets, centre, old, new
         ):
             continue
-        n_boundary = _apply_copy(
-            labels,
-            padded,
-            area,
-            perimeter,
-            sum_x,
-            sum_y,
-            unlike_count,
-            boundary_sites,
-            position,
-            padded_width,
-            stencil_offsets,
-            ring_offsets,
-            wrap_y,
-            wrap_x,
-            ring_dy,
-            ring_dx,
-            n_boundary,
-            y,
-            x,
-            old,
-            new,
-        )
+        n_boundary = apply_copy(arrays, tables, n_boundary, y, x, old, new)
         accepted += 1
     return n_boundary, time, attempts, accepted
 
