@@ -15,6 +15,9 @@ What is measured
   which is the unit of Artistoo's published figure (1000^2 sites / 249 ms per MCS = 4e6/s).
   Site attempts = boundary attempts x N / B. The cost per attempt against 256^2 shows how
   close the cost per MCS is to linear in N;
+* the same at 1024^2 and 4096^2 with tiled sweeps (256^2 tiles, 0.25-MCS visits), against
+  untiled at the same size and against untiled 256^2, and the cost of the visit length, the
+  tiled sweep's accuracy knob (its bias is measured in tests/potts/test_tiles.py);
 * the same lattice with the area and drive terms listed but inert (lambda ~ 0, f = 0: the same
   dynamics) against not listed: what is not listed is not compiled in and costs nothing;
 * the plain-Python reference loop (the same code, ``compiled=False``) on 256^2: the ratio;
@@ -42,6 +45,7 @@ from potts.terms import AreaConstraint, BoundaryEnergy, CentreOfMassDrive  # noq
 from tests.potts.foams import hexagonal_foam, merge_bubbles  # noqa: E402
 
 BRICK = 10  # bubble side [pixel]: 100-pixel bubbles
+TILE = 256  # tile side of the tiled rows [pixel]: 25 bubbles, its data about 0.7 MB
 
 
 def brick_foam(size: int) -> np.ndarray:
@@ -65,15 +69,29 @@ def machine() -> str:
     return f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
-def attempt_rate(labels, names, attempts, connectivity=True, compiled=True, seed=1, inert=False):
+def attempt_rate(
+    labels,
+    names,
+    attempts,
+    connectivity=True,
+    compiled=True,
+    seed=1,
+    inert=False,
+    tile_size=0,
+    visit_duration=0.25,
+):
     """Copy attempts per second for the listed terms (seconds measured after a warm-up).
+
+    Each timed chunk runs the MCS that ``attempts / 3`` boundary attempts take at the start,
+    so tiled and untiled sweeps do the same work. Returns ``(boundary attempts/s, site
+    attempts/s, accepted fraction, B/N)`` of the fastest chunk.
 
     ``inert=True`` gives the area and drive terms negligible coefficients (lambda = 1e-12,
     f = 0): they are computed but change dH by < 1e-9, so the dynamics is that of the run
     without them (only zero-cost copies now draw an acceptance number, ~exp(-1e-12)) and the
     time difference is their cost.
     """
-    lattice = Lattice(*labels.shape, 4)
+    lattice = Lattice(*labels.shape, 4, tile_size)
     state = PottsState.from_labels(labels, lattice)
     target = state.area.astype(float)
     available = {
@@ -82,14 +100,22 @@ def attempt_rate(labels, names, attempts, connectivity=True, compiled=True, seed
         "drive": lambda: CentreOfMassDrive(target, 0.0 if inert else 0.05, lattice.nx),
     }
     terms = [available[name]() for name in names]
-    sweep = Sweep(lattice, terms, 1.0, connectivity=connectivity, compiled=compiled)
+    sweep = Sweep(
+        lattice,
+        terms,
+        1.0,
+        connectivity=connectivity,
+        visit_duration=visit_duration,
+        compiled=compiled,
+    )
     rng = np.random.default_rng(seed)
-    sweep.run(state, rng, 1e9, max_attempts=min(attempts, 20_000))  # compile / warm caches
+    sweep.run(state, rng, min(attempts, 20_000) / state.n_boundary)  # compile, warm caches
+    chunk = attempts / 3 / state.n_boundary  # MCS
     # Best of three chunks: the machine may be shared, and a slow chunk measures the others.
     best, best_sites, total, total_accepted = 0.0, 0.0, 0, 0
     for _ in range(3):
         start, start_time = time.perf_counter(), state.time
-        done, accepted = sweep.run(state, rng, 1e9, max_attempts=attempts // 3)
+        done, accepted = sweep.run(state, rng, chunk)
         elapsed = time.perf_counter() - start
         if done / elapsed > best:
             best = done / elapsed
@@ -122,6 +148,27 @@ def main() -> None:
             f"{size:>5}^2    {rate:15.3e} {site_rate:12.3e} {accepted:9.2%} {fraction:6.2f} "
             f"{1e9 / rate:11.1f} {rates[256] / rate:8.2f}x"
         )
+    print(
+        f"\ntiled sweeps (potts.tile_size = {TILE}, potts.tile_visit_mcs = 0.25): each tile's data "
+        "stay in the core's cache"
+    )
+    print(
+        f"{'lattice':>10} {'boundary att/s':>15} {'site att/s':>12} {'vs untiled':>11} "
+        f"{'vs 256^2':>9}"
+    )
+    for size, attempts in sizes[1:]:
+        rate, site_rate, _, _ = attempt_rate(brick_foam(size), full, 2 * attempts, tile_size=TILE)
+        print(
+            f"{size:>5}^2    {rate:15.3e} {site_rate:12.3e} {rate / rates[size]:10.2f}x "
+            f"{rates[256] / rate:8.2f}x"
+        )
+    size = sizes[-1][0]
+    print(f"\nwhat a tile visit's length costs ({size}^2, tile {TILE}; shorter is more exact)")
+    for visit in (0.05, 0.25, 1.0):
+        rate, site_rate, _, _ = attempt_rate(
+            brick_foam(size), full, 2 * sizes[-1][1], tile_size=TILE, visit_duration=visit
+        )
+        print(f"  tile_visit_mcs = {visit:<5} {site_rate:12.3e} site att/s  ({rate:.3e} boundary)")
     print("\nwhat is not listed costs nothing (256^2; area and drive inert: same dynamics)")
     labels = brick_foam(256)
     variants = [

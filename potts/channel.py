@@ -279,12 +279,12 @@ def _merge_small_pieces(
 
 
 @njit(cache=True)
-def relabel_sites(arrays, tables, n_boundary, sites_y, sites_x, new):
+def relabel_sites(arrays, tables, sites_y, sites_x, new):
     """Give the sites ``(sites_y[k], sites_x[k])`` label ``new``, one exact copy at a time.
 
     Each site goes through :func:`~potts.sweep.apply_copy`, so every cache stays what a rebuild
     gives. A free slot (area 0) has no centroid: its first site is placed against a phantom
-    copy of itself, removed right after (integer sums, exact). Returns B.
+    copy of itself, removed right after (integer sums, exact).
     """
     labels, _, area, _, sum_x, sum_y = arrays[:6]
     for k in range(sites_y.size):
@@ -298,26 +298,22 @@ def relabel_sites(arrays, tables, n_boundary, sites_y, sites_x, new):
             area[new] = 1
             sum_x[new] = x
             sum_y[new] = y
-        n_boundary = apply_copy(arrays, tables, n_boundary, y, x, old, new)
+        apply_copy(arrays, tables, y, x, old, new)
         if phantom:
             area[new] -= 1
             sum_x[new] -= x
             sum_y[new] -= y
-    return n_boundary
 
 
 def relabel(state: PottsState, lattice: Lattice, sites: np.ndarray, new: int) -> None:
     """Set ``sites`` (shape (k, 2), ``(y, x)``) to label ``new``, caches updated exactly."""
     sites = np.asarray(sites, dtype=np.int64).reshape(-1, 2)
-    state.n_boundary = int(
-        relabel_sites(
-            state.kernel_arrays(),
-            lattice.tables(),
-            state.n_boundary,
-            sites[:, 0].copy(),
-            sites[:, 1].copy(),
-            np.int32(new),  # the labels' own type, as in the sweep
-        )
+    relabel_sites(
+        state.kernel_arrays(),
+        lattice.tables(),
+        sites[:, 0].copy(),
+        sites[:, 1].copy(),
+        np.int32(new),  # the labels' own type, as in the sweep
     )
 
 

@@ -8,6 +8,11 @@ border of width :data:`HALO` repeats the opposite edges (``np.pad(labels, HALO, 
 flat. A neighbour ``(dy, dx)`` of the site at padded index ``p`` is then ``p + dy * W + dx``
 (``W = nx + 2 HALO``) with no wrap look-up: one load per neighbour instead of three, which made
 the copy attempt 1.5x faster on lattices that fit in cache.
+
+The lattice may also be cut into *tiles* (``tile_size``), squares of ``tile_size`` sites a side
+(the last row and column of tiles shorter when the size does not divide the lattice). Each tile
+keeps its own boundary set, so that a sweep can work on one tile at a time, its data in the
+core's cache (:mod:`potts.sweep`). ``tile_size = 0`` is one tile: the whole lattice.
 """
 
 from __future__ import annotations
@@ -17,6 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 MAX_NEIGHBOUR_ORDER = 6
+
+# Smallest tile side: a tile is wider than the reach of any stencil and of the copy ring.
+MIN_TILE_SIZE = 8
 
 # Width of the periodic border of the padded labels: the reach of the order-6 stencil.
 HALO = 3
@@ -95,6 +103,9 @@ class Lattice:
         order-6 stencil (reach 3) never wraps onto itself.
     neighbour_order : int
         Order of the boundary-energy stencil, 1..6 (see :func:`neighbour_stencil`).
+    tile_size : int
+        Side of the tiles that partition the boundary set [pixel]: 0 (one tile, the lattice) or
+        at least :data:`MIN_TILE_SIZE`; a side longer than the lattice is clipped to it.
 
     Attributes
     ----------
@@ -107,16 +118,23 @@ class Lattice:
         W = nx + 2 HALO, the row length of the padded labels.
     stencil_offsets, ring_offsets : ndarray of int64, shape (n_neighbours,), (8,)
         ``dy * W + dx`` of the energy stencil and of :data:`RING` in the padded labels.
+    tile_of_row, tile_of_column : ndarray of int64, shape (ny,), (nx,)
+        The tile of site (y, x) is ``tile_of_row[y] + tile_of_column[x]`` (row-major tiles).
+    tile_capacity : int
+        Sites of the largest tile: the length of each tile's segment of the boundary set.
     """
 
     ny: int
     nx: int
     neighbour_order: int = 4
+    tile_size: int = 0
     stencil: np.ndarray = field(init=False, repr=False, compare=False)
     wrap_y: np.ndarray = field(init=False, repr=False, compare=False)
     wrap_x: np.ndarray = field(init=False, repr=False, compare=False)
     stencil_offsets: np.ndarray = field(init=False, repr=False, compare=False)
     ring_offsets: np.ndarray = field(init=False, repr=False, compare=False)
+    tile_of_row: np.ndarray = field(init=False, repr=False, compare=False)
+    tile_of_column: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for name, value in (("ny", self.ny), ("nx", self.nx)):
@@ -134,11 +152,57 @@ class Lattice:
         offsets = self.stencil[:, 0] * width + self.stencil[:, 1]
         object.__setattr__(self, "stencil_offsets", offsets.astype(np.int64))
         object.__setattr__(self, "ring_offsets", (RING[:, 0] * width + RING[:, 1]).astype(np.int64))
+        size = self.tile_size
+        if isinstance(size, bool) or not isinstance(size, (int, np.integer)):
+            raise ValueError(f"tile_size = {size!r} is not allowed: expected an int")
+        if size != 0 and size < MIN_TILE_SIZE:
+            raise ValueError(
+                f"tile_size = {size} is not allowed: expected 0 (no tiles) or >= {MIN_TILE_SIZE}"
+            )
+        height, width = self.tile_shape
+        object.__setattr__(
+            self, "tile_of_row", (np.arange(self.ny) // height * self.tiles_x).astype(np.int64)
+        )
+        object.__setattr__(self, "tile_of_column", (np.arange(self.nx) // width).astype(np.int64))
+        if self.n_tiles * self.tile_capacity >= 2**31:
+            raise ValueError(
+                f"tile_size = {size} is not allowed on a {self.ny} x {self.nx} lattice: the "
+                "tiles' boundary-set segments exceed 2**31 entries; choose a size that divides "
+                "the lattice"
+            )
 
     @property
     def padded_width(self) -> int:
         """W = nx + 2 HALO, the row length of the padded labels."""
         return self.nx + 2 * HALO
+
+    @property
+    def tile_shape(self) -> tuple[int, int]:
+        """``(rows, columns)`` of a full tile: ``tile_size`` clipped to the lattice."""
+        if self.tile_size == 0:
+            return self.ny, self.nx
+        return min(self.tile_size, self.ny), min(self.tile_size, self.nx)
+
+    @property
+    def tiles_x(self) -> int:
+        """Tiles along x."""
+        return -(-self.nx // self.tile_shape[1])
+
+    @property
+    def n_tiles(self) -> int:
+        """Number of tiles (1 when ``tile_size`` is 0)."""
+        return -(-self.ny // self.tile_shape[0]) * self.tiles_x
+
+    @property
+    def tile_capacity(self) -> int:
+        """Sites of a full tile: the length of each tile's segment of the boundary set."""
+        height, width = self.tile_shape
+        return height * width
+
+    def tile_of(self, sites: np.ndarray) -> np.ndarray:
+        """Tile of each flat site index, same shape as ``sites``."""
+        sites = np.asarray(sites)
+        return self.tile_of_row[sites // self.nx] + self.tile_of_column[sites % self.nx]
 
     def padded_index(self, y: int, x: int) -> int:
         """Index of site (y, x) in the flat padded labels."""
@@ -147,7 +211,8 @@ class Lattice:
     def tables(self) -> tuple:
         """The index tables every copy kernel takes, as one tuple (see ``sweep.apply_copy``).
 
-        ``(padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx)``.
+        ``(padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx,
+        tile_of_row, tile_of_column, tile_capacity)``.
         """
         return (
             self.padded_width,
@@ -157,6 +222,9 @@ class Lattice:
             self.wrap_x,
             RING[:, 0].copy(),
             RING[:, 1].copy(),
+            self.tile_of_row,
+            self.tile_of_column,
+            self.tile_capacity,
         )
 
     @property

@@ -22,7 +22,7 @@ from .inlet import ChannelFlow
 from .lattice import Lattice
 from .observables import contact_counts
 from .state import PottsState
-from .sweep import SAMPLING, Sweep
+from .sweep import DEFAULT_VISIT_DURATION, SAMPLING, Sweep
 from .terms import AreaConstraint, BoundaryEnergy, CentreOfMassDrive, HamiltonianTerm, WallEnergy
 
 
@@ -59,6 +59,13 @@ class PottsParameters:
         Local connectivity constraint (no bubble ever splits).
     sampling : {"boundary", "random"}
         Target-site sampling of the sweep.
+    tile_size : int
+        0: the sweep draws targets from the whole lattice (the exact chain). Otherwise the side
+        of the square tiles [pixel] that the sweep visits one at a time, in a fresh random order
+        each round, so that a tile's data stay in the core's cache (:mod:`potts.sweep`); >= 8.
+    visit_duration : float
+        MCS each tile runs per visit when ``tile_size > 0`` [MCS]; > 0. The smaller, the closer
+        to the untiled chain and the slower.
     large_bubble : int or None
         Label of the large bubble (LB); None: the bubble of largest target area if it exceeds
         twice the median, else no LB.
@@ -83,6 +90,8 @@ class PottsParameters:
     mobility_estimate: float = 1.0
     connectivity: bool = True
     sampling: str = "boundary"
+    tile_size: int = 0
+    visit_duration: float = DEFAULT_VISIT_DURATION
     large_bubble: int | None = None
     contact_to_gain: int = 3
     channel: ChannelParameters | None = None
@@ -93,6 +102,7 @@ class PottsParameters:
             ("feedback_time", self.feedback_time, self.feedback_time > 0, "> 0"),
             ("mobility_estimate", self.mobility_estimate, self.mobility_estimate > 0, "> 0"),
             ("contact_to_gain", self.contact_to_gain, self.contact_to_gain >= 1, ">= 1"),
+            ("visit_duration", self.visit_duration, self.visit_duration > 0, "> 0"),
         ]
         for name in ("boundary_energy", "area_stiffness"):
             value = getattr(self, name)
@@ -161,7 +171,12 @@ class PottsModel:
         labels = np.asarray(labels)
         if labels.ndim != 2:
             raise ValueError(f"labels shape {labels.shape} is not allowed: expected (ny, nx)")
-        self.lattice = Lattice(labels.shape[0], labels.shape[1], self.parameters.neighbour_order)
+        self.lattice = Lattice(
+            labels.shape[0],
+            labels.shape[1],
+            self.parameters.neighbour_order,
+            self.parameters.tile_size,
+        )
         # The channel's free bubble slots are absent labels.
         n_labels = int(labels.max()) + 1 if self.parameters.channel is not None else None
         self.state = PottsState.from_labels(labels, self.lattice, n_labels=n_labels)
@@ -178,6 +193,7 @@ class PottsModel:
             self.parameters.temperature,
             connectivity=self.parameters.connectivity,
             sampling=self.parameters.sampling,
+            visit_duration=self.parameters.visit_duration,
             compiled=compiled,
         )
         self.small_bubbles = self.bubbles[self.bubbles != self.large_bubble]

@@ -40,12 +40,14 @@ class PottsState:
         spans less than half the box in each direction.
     unlike_count : ndarray of int8, shape (ny, nx)
         Neighbours among the 8 nearest (the copy neighbourhood) with another label.
-    boundary_sites : ndarray of int32, shape (ny * nx,)
-        Flat indices of the sites with ``unlike_count > 0`` in ``boundary_sites[:n_boundary]``.
+    boundary_sites : ndarray of int32, shape (n_tiles * tile_capacity,)
+        The boundary set: flat indices of the sites with ``unlike_count > 0``, tile by tile.
+        Tile t's members are ``boundary_sites[t * C : t * C + tile_count[t]]`` (C the
+        lattice's ``tile_capacity``; one tile, the whole lattice, unless ``tile_size`` is set).
     position_in_set : ndarray of int32, shape (ny * nx,)
         Index of each site in ``boundary_sites``, -1 if absent: O(1) insert and remove.
-    n_boundary : int
-        Number of boundary sites B.
+    tile_count : ndarray of int64, shape (n_tiles,)
+        Boundary sites per tile; B = ``n_boundary`` is their sum.
     time : float
         Monte Carlo steps [MCS] done; one MCS is N = ny * nx random-site attempts.
     rng_state : dict or None
@@ -69,7 +71,7 @@ class PottsState:
     unlike_count: np.ndarray
     boundary_sites: np.ndarray
     position_in_set: np.ndarray
-    n_boundary: int
+    tile_count: np.ndarray
     time: float = 0.0
     rng_state: dict[str, Any] | None = field(default=None, repr=False)
     channel: dict[str, Any] | None = field(default=None, repr=False)
@@ -87,7 +89,7 @@ class PottsState:
         """The arrays every copy kernel updates, as one tuple (see ``sweep.apply_copy``).
 
         ``(labels, padded_labels, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites,
-        position_in_set)``, the arrays themselves (updated in place), not copies.
+        position_in_set, tile_count)``, the arrays themselves (updated in place), not copies.
         """
         return (
             self.labels,
@@ -99,7 +101,13 @@ class PottsState:
             self.unlike_count,
             self.boundary_sites,
             self.position_in_set,
+            self.tile_count,
         )
+
+    @property
+    def n_boundary(self) -> int:
+        """Number of boundary sites B (all tiles)."""
+        return int(self.tile_count.sum())
 
     @classmethod
     def from_labels(
@@ -162,11 +170,18 @@ class PottsState:
         for dy, dx in RING:
             unlike_count += labels != np.roll(labels, (-dy, -dx), axis=(0, 1))
         members = np.flatnonzero(unlike_count.ravel() > 0)
+        # Members grouped by tile, each tile's in site order.
+        tiles = lattice.tile_of(members)
+        members = members[np.argsort(tiles, kind="stable")]
+        tiles = np.sort(tiles)
+        tile_count = np.bincount(tiles, minlength=lattice.n_tiles).astype(np.int64)
+        first_of_tile = np.concatenate(([0], np.cumsum(tile_count)[:-1]))
+        slots = tiles * lattice.tile_capacity + np.arange(members.size) - first_of_tile[tiles]
         # 32-bit site indices and 8-bit counts: less memory traffic on large lattices.
-        boundary_sites = np.full(ny * nx, -1, dtype=np.int32)
-        boundary_sites[: members.size] = members
+        boundary_sites = np.full(lattice.n_tiles * lattice.tile_capacity, -1, dtype=np.int32)
+        boundary_sites[slots] = members
         position_in_set = np.full(ny * nx, -1, dtype=np.int32)
-        position_in_set[members] = np.arange(members.size)
+        position_in_set[members] = slots
         return cls(
             labels=labels,
             area=area,
@@ -176,7 +191,7 @@ class PottsState:
             unlike_count=unlike_count,
             boundary_sites=boundary_sites,
             position_in_set=position_in_set,
-            n_boundary=int(members.size),
+            tile_count=tile_count,
         )
 
     @property
@@ -195,7 +210,6 @@ class PottsState:
         rng_state = None if self.rng_state is None else _deep_copy_dict(self.rng_state)
         return PottsState(
             **arrays,
-            n_boundary=self.n_boundary,
             time=self.time,
             rng_state=rng_state,
             channel=_copy_channel(self.channel),
@@ -209,7 +223,6 @@ class PottsState:
         np.savez(
             path,
             **arrays,
-            n_boundary=self.n_boundary,
             time=self.time,
             rng_state=json.dumps(self.rng_state),
         )
@@ -218,7 +231,12 @@ class PottsState:
     def load(cls, path: str | Path) -> PottsState:
         """Read a state written by :meth:`save`; restore a Generator with ``rng_state``."""
         with np.load(path) as data:
-            arrays = {name: data[name] for name in _ARRAYS}
+            # Files written before the tiles hold one tile and its count as n_boundary.
+            if "tile_count" not in data.files:
+                arrays = {name: data[name] for name in _ARRAYS if name != "tile_count"}
+                arrays["tile_count"] = np.array([int(data["n_boundary"])], dtype=np.int64)
+            else:
+                arrays = {name: data[name] for name in _ARRAYS}
             channel = {
                 name[len(_CHANNEL_PREFIX) :]: data[name]
                 for name in data.files
@@ -229,7 +247,6 @@ class PottsState:
                     channel[key] = value.item()
             return cls(
                 **arrays,
-                n_boundary=int(data["n_boundary"]),
                 time=float(data["time"]),
                 rng_state=json.loads(str(data["rng_state"])),
                 channel=channel or None,
@@ -250,11 +267,21 @@ class PottsState:
             for name in ("padded_labels", "area", "perimeter", "sum_x", "sum_y", "unlike_count")
             if not np.array_equal(getattr(self, name), getattr(fresh, name))
         ]
-        members = np.sort(self.boundary_sites[: self.n_boundary])
-        if not np.array_equal(members, np.sort(fresh.boundary_sites[: fresh.n_boundary])):
+        if self.tile_count.shape != fresh.tile_count.shape:
+            return [*errors, "tile_count", "boundary_sites", "position_in_set"]
+        if not np.array_equal(self.tile_count, fresh.tile_count):
+            errors.append("tile_count")
+        slots = _member_slots(self.tile_count, lattice.tile_capacity)
+        members = self.boundary_sites[slots]
+        if not np.array_equal(np.sort(members), np.flatnonzero(fresh.unlike_count.ravel() > 0)):
             errors.append("boundary_sites")
-        inverse = self.position_in_set[self.boundary_sites[: self.n_boundary]]
-        if not np.array_equal(inverse, np.arange(self.n_boundary)):
+        elif not np.array_equal(lattice.tile_of(members), slots // lattice.tile_capacity):
+            errors.append("boundary_sites")  # a member filed under another tile
+        in_set = self.position_in_set >= 0
+        if not (
+            np.array_equal(self.position_in_set[members], slots)
+            and np.count_nonzero(in_set) == slots.size
+        ):
             errors.append("position_in_set")
         return errors
 
@@ -268,10 +295,19 @@ _ARRAYS = (
     "unlike_count",
     "boundary_sites",
     "position_in_set",
+    "tile_count",
 )
 
 
 _CHANNEL_PREFIX = "channel__"
+
+
+def _member_slots(tile_count: np.ndarray, capacity: int) -> np.ndarray:
+    """The used slots of a tiled boundary set: ``t * capacity + 0 .. tile_count[t] - 1``."""
+    return np.concatenate(
+        [tile * capacity + np.arange(count) for tile, count in enumerate(tile_count)]
+        or [np.zeros(0, dtype=np.int64)]
+    ).astype(np.int64)
 
 
 def _copy_channel(channel: dict[str, Any] | None) -> dict[str, Any] | None:

@@ -61,6 +61,8 @@ from .terms.base import HamiltonianTerm
 from .terms.compose import SLOTS, composed_delta
 
 SAMPLING = ("boundary", "random")
+# MCS of a tile visit on a tiled lattice, unless the scene says otherwise.
+DEFAULT_VISIT_DURATION = 0.25
 
 
 def plain_python(function: Callable) -> Callable:
@@ -150,25 +152,26 @@ def _write_label(padded, padded_width, ny, nx, y, x, new):
 
 
 @njit(cache=True, inline="always")
-def _set_membership(boundary_sites, position_in_set, n_boundary, site, was_in, is_in):
-    """Insert ``site`` into or remove it from the boundary set (swap with the last); returns B."""
-    if is_in and not was_in:
-        boundary_sites[n_boundary] = site
-        position_in_set[site] = n_boundary
-        n_boundary += 1
-    elif was_in and not is_in:
+def _set_membership(boundary_sites, position_in_set, tile_count, capacity, site, tile, was, now):
+    """Insert ``site`` into or remove it from its tile's segment of the boundary set (a removal
+    swaps the tile's last member into the freed slot): O(1)."""
+    if now and not was:
+        slot = tile * capacity + tile_count[tile]
+        boundary_sites[slot] = site
+        position_in_set[site] = slot
+        tile_count[tile] += 1
+    elif was and not now:
         slot = position_in_set[site]
-        last = boundary_sites[n_boundary - 1]
+        last = boundary_sites[tile * capacity + tile_count[tile] - 1]
         boundary_sites[slot] = last
         position_in_set[last] = slot
         position_in_set[site] = -1
-        n_boundary -= 1
-    return n_boundary
+        tile_count[tile] -= 1
 
 
 @njit(cache=True)
-def apply_copy(arrays, tables, n_boundary, y, x, old, new):
-    """Copy ``new`` into site (y, x) (holding ``old``) and update every cache; returns B.
+def apply_copy(arrays, tables, y, x, old, new):
+    """Copy ``new`` into site (y, x) (holding ``old``) and update every cache, in place.
 
     ``arrays`` is :meth:`PottsState.kernel_arrays`, ``tables`` :meth:`Lattice.tables`.
 
@@ -177,8 +180,10 @@ def apply_copy(arrays, tables, n_boundary, y, x, old, new):
     tuples as arguments: a site's unlike count came out stale after some copies
     (tests/potts/test_sweep.py checks every cache after long runs).
     """
-    labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position = arrays
-    padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx = tables
+    (labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position,
+     tile_count) = arrays  # fmt: skip
+    (padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx, tile_of_row,
+     tile_of_column, capacity) = tables  # fmt: skip
     ny, nx = labels.shape
     # Each bubble receives or loses the site at the image nearest to its own centroid.
     for bubble, sign in ((old, -1.0), (new, 1.0)):
@@ -209,18 +214,27 @@ def apply_copy(arrays, tables, n_boundary, y, x, old, new):
             ring_x = wrap_x[x + ring_dx[j] + HALO]
             before = unlike_count[ring_y, ring_x]
             unlike_count[ring_y, ring_x] = before + change
-            n_boundary = _set_membership(
+            _set_membership(
                 boundary_sites,
                 position,
-                n_boundary,
+                tile_count,
+                capacity,
                 ring_y * nx + ring_x,
+                tile_of_row[ring_y] + tile_of_column[ring_x],
                 before > 0,
                 before + change > 0,
             )
     before = unlike_count[y, x]
     unlike_count[y, x] = count_here
-    return _set_membership(
-        boundary_sites, position, n_boundary, y * nx + x, before > 0, count_here > 0
+    _set_membership(
+        boundary_sites,
+        position,
+        tile_count,
+        capacity,
+        y * nx + x,
+        tile_of_row[y] + tile_of_column[x],
+        before > 0,
+        count_here > 0,
     )
 
 
@@ -228,6 +242,12 @@ def apply_copy(arrays, tables, n_boundary, y, x, old, new):
 # label rows around the site of attempt i + LOOKAHEAD / 2 are requested at attempt i (a power of
 # two: the ring buffer of draws is indexed modulo it).
 LOOKAHEAD = 16
+# Draws of a tile visit: ``2^VISIT_DRAW_BITS`` counters per (round, tile) of a tiled sweep.
+VISIT_DRAW_BITS = 32
+# Counter of the first draw that orders the colours of the tiled rounds: beyond every visit's.
+ROUND_DRAWS = 1 << 62
+# int32 entries per 64-byte cache line.
+LINE_INT32 = 16
 # Padded lattices above this many sites get the label-row hints: below, the labels stay in the
 # core's cache and the hints cost more (2 ns per attempt at 256^2) than they save.
 PREFETCH_ROWS_ABOVE = 1 << 17
@@ -256,13 +276,29 @@ def _hint_rows(padded, row_hints, centre):
         prefetch(padded, centre + row_hints[k])
 
 
+@njit(cache=True, inline="always")
+def _warm_tile(
+    padded, boundary_sites, padded_width, capacity, first_y, first_x, height, width, first, count
+):
+    """Hint every cache line of a tile's padded labels (with their border of HALO sites) and of
+    its boundary-set segment, so that they stream in while the first attempts run (15 % at
+    4096^2 with 128^2 tiles)."""
+    for row in range(first_y, first_y + height + 2 * HALO):
+        start = row * padded_width + first_x
+        for index in range(start, start + width + 2 * HALO, LINE_INT32):
+            prefetch(padded, index)
+    for index in range(first, first + count, LINE_INT32):
+        prefetch(boundary_sites, index)
+
+
 @njit(cache=True)
-def metropolis_sweep(
+def _visit(
     arrays,
     tables,
-    n_boundary,
-    time,
-    end_time,
+    tile,
+    clock,
+    limit,
+    first_draw,
     max_attempts,
     temperature,
     key,
@@ -271,28 +307,31 @@ def metropolis_sweep(
     connectivity,
     params,
 ):
-    """Copy attempts until ``time >= end_time`` or ``max_attempts``; arrays updated in place.
+    """Copy attempts on one tile while ``clock < limit`` and fewer than ``max_attempts`` made.
 
-    ``arrays`` is :meth:`PottsState.kernel_arrays`, ``tables`` :meth:`Lattice.tables`; ``key``
-    the stream of :func:`potts.draws.stream_uniform` (draw i belongs to attempt i); ``row_hints``
-    the padded offsets to hint around an upcoming site (empty: no hints); ``params`` one
-    parameter tuple (or None) per slot of ``SLOTS``; ``connectivity`` True or None;
-    ``boundary_sampling`` a bool. Returns ``(n_boundary, time, attempts, accepted)``.
+    Boundary sampling: the target is uniform over the tile's boundary set and ``clock`` advances
+    by ``1 / B_t`` MCS per attempt (B_t the tile's boundary sites before it). Random-site
+    sampling (one tile only): uniform over the N sites, ``1 / N`` per attempt. Attempt ``i`` of
+    the visit uses draw ``first_draw + i`` of the stream. Returns ``(clock, attempts,
+    accepted)``, the attempts of this visit.
     """
-    labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position = arrays
-    padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx = tables
+    (labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position,
+     tile_count) = arrays  # fmt: skip
+    padded_width, ring_offsets, capacity = tables[0], tables[2], tables[9]
     ny, nx = labels.shape
     n_sites = ny * nx
     inverse_nx = 1.0 / nx
+    base = tile * capacity
     mask = LOOKAHEAD - 1
     # The draws of the next LOOKAHEAD attempts, and their data requested (hints only: a hint
     # never changes a result, and the set may change before the attempt comes).
     upcoming = np.empty(LOOKAHEAD)
     for ahead in range(LOOKAHEAD):
-        upcoming[ahead] = stream_uniform(key, ahead)
+        upcoming[ahead] = stream_uniform(key, first_draw + ahead)
+    n_boundary = tile_count[tile]
     attempts = 0
     accepted = 0
-    while time < end_time and attempts < max_attempts:
+    while clock < limit and attempts < max_attempts:
         # One draw per attempt: its integer part (times B or N) is the target, the next 3 bits
         # of the fraction the source among the 8 nearest, the rest the acceptance number.
         if boundary_sampling:
@@ -300,14 +339,14 @@ def metropolis_sweep(
                 break
             draw = upcoming[attempts & mask] * n_boundary
             index = int(draw)
-            site = boundary_sites[index]
-            time += 1.0 / n_boundary
-            later = stream_uniform(key, attempts + LOOKAHEAD)
+            site = boundary_sites[base + index]
+            clock += 1.0 / n_boundary
+            later = stream_uniform(key, first_draw + attempts + LOOKAHEAD)
             upcoming[attempts & mask] = later
-            prefetch(boundary_sites, int(later * n_boundary))
+            prefetch(boundary_sites, base + int(later * n_boundary))
             if row_hints.size > 0:
                 soon = boundary_sites[
-                    int(upcoming[(attempts + LOOKAHEAD // 2) & mask] * n_boundary)
+                    base + int(upcoming[(attempts + LOOKAHEAD // 2) & mask] * n_boundary)
                 ]
                 _hint_rows(
                     padded, row_hints, padded_centre(soon, site_row(soon, inverse_nx), padded_width)
@@ -316,8 +355,8 @@ def metropolis_sweep(
             draw = upcoming[attempts & mask] * n_sites
             index = int(draw)
             site = index
-            time += 1.0 / n_sites
-            upcoming[attempts & mask] = stream_uniform(key, attempts + LOOKAHEAD)
+            clock += 1.0 / n_sites
+            upcoming[attempts & mask] = stream_uniform(key, first_draw + attempts + LOOKAHEAD)
             if row_hints.size > 0:
                 soon = int(upcoming[(attempts + LOOKAHEAD // 2) & mask] * n_sites)
                 _hint_rows(
@@ -361,15 +400,161 @@ def metropolis_sweep(
             padded, ring_offsets, centre, old, new
         ):
             continue
-        n_boundary = apply_copy(arrays, tables, n_boundary, y, x, old, new)
+        apply_copy(arrays, tables, y, x, old, new)
+        n_boundary = tile_count[tile]
         accepted += 1
-    return n_boundary, time, attempts, accepted
+    return clock, attempts, accepted
+
+
+@njit(cache=True)
+def metropolis_sweep(
+    arrays,
+    tables,
+    time,
+    end_time,
+    max_attempts,
+    temperature,
+    key,
+    row_hints,
+    boundary_sampling,
+    tiling,
+    connectivity,
+    params,
+):
+    """Copy attempts until ``time >= end_time`` or ``max_attempts``; arrays updated in place.
+
+    ``arrays`` is :meth:`PottsState.kernel_arrays`, ``tables`` :meth:`Lattice.tables`; ``key``
+    the stream of :func:`potts.draws.stream_uniform`; ``row_hints`` the padded offsets to hint
+    around an upcoming site (empty: no hints); ``params`` one parameter tuple (or None) per slot
+    of ``SLOTS``; ``connectivity`` True or None; ``boundary_sampling`` a bool; ``tiling`` is
+    ``(visit_duration, tile_height, tile_width, tiles_y, tiles_x)``. Returns
+    ``(time, attempts, accepted)``.
+
+    One tile: the attempts run on the whole lattice, time advancing by 1/B per attempt, and
+    draw i is attempt i. Several tiles: see :func:`_tiled_rounds`.
+    """
+    if arrays[9].size == 1:
+        time, attempts, accepted = _visit(
+            arrays,
+            tables,
+            0,
+            time,
+            end_time,
+            0,
+            max_attempts,
+            temperature,
+            key,
+            row_hints,
+            boundary_sampling,
+            connectivity,
+            params,
+        )
+        return time, attempts, accepted
+    return _tiled_rounds(
+        arrays,
+        tables,
+        time,
+        end_time,
+        max_attempts,
+        temperature,
+        key,
+        row_hints,
+        tiling,
+        connectivity,
+        params,
+    )
+
+
+@njit(cache=True)
+def _tiled_rounds(
+    arrays,
+    tables,
+    time,
+    end_time,
+    max_attempts,
+    temperature,
+    key,
+    row_hints,
+    tiling,
+    connectivity,
+    params,
+):
+    """The sweep of a tiled lattice: rounds of ``d = min(visit_duration, end_time - time)`` MCS.
+
+    A round visits every tile once and runs the tile's own boundary sampling for d MCS of its
+    clock (random-site sampling restricted to the tile, for d MCS), then adds d to the time.
+    The tiles go by *colour*, the parity ``(row % 2, column % 2)`` of their place in the grid:
+    the four colours in an order drawn afresh each round, the tiles of a colour in grid order.
+    Tiles of one colour share no edge or corner (given even tile counts), so once bubbles are
+    smaller than a tile they could be swept at the same time; attempt i of the visit of tile t
+    in round r uses draw ``(r * n_tiles + t) * 2^32 + i``, which does not depend on the order of
+    the visits. Should ``max_attempts`` stop a round, the time adds the part of it done,
+    counted in tile visits.
+    """
+    tile_count = arrays[9]
+    n_tiles = tile_count.size
+    visit_duration, height, width, tiles_y, tiles_x = tiling
+    padded_width, capacity = tables[0], tables[9]
+    ny, nx = arrays[0].shape
+    colours = np.empty(4, dtype=np.int64)
+    attempts = 0
+    accepted = 0
+    round_number = 0
+    while time < end_time and attempts < max_attempts:
+        duration = min(visit_duration, end_time - time)
+        for colour in range(4):
+            colours[colour] = colour
+        for colour in range(3, 0, -1):
+            other = int(stream_uniform(key, ROUND_DRAWS + 4 * round_number + colour) * (colour + 1))
+            colours[colour], colours[other] = colours[other], colours[colour]
+        visits = 0
+        for colour in colours:
+            for tile_y in range(colour // 2, tiles_y, 2):
+                for tile_x in range(colour % 2, tiles_x, 2):
+                    tile = tile_y * tiles_x + tile_x
+                    _warm_tile(
+                        arrays[1],
+                        arrays[7],
+                        padded_width,
+                        capacity,
+                        tile_y * height,
+                        tile_x * width,
+                        min(height, ny - tile_y * height),
+                        min(width, nx - tile_x * width),
+                        tile * capacity,
+                        tile_count[tile],
+                    )
+                    clock, made, done = _visit(
+                        arrays,
+                        tables,
+                        tile,
+                        0.0,
+                        duration,
+                        (round_number * n_tiles + tile) << VISIT_DRAW_BITS,
+                        max_attempts - attempts,
+                        temperature,
+                        key,
+                        row_hints,
+                        True,
+                        connectivity,
+                        params,
+                    )
+                    attempts += made
+                    accepted += done
+                    visits += 1
+                    if attempts >= max_attempts:
+                        part = (visits - 1 + min(clock / duration, 1.0)) / n_tiles
+                        return time + duration * part, attempts, accepted
+        round_number += 1
+        time += duration
+    return time, attempts, accepted
 
 
 def row_hints(lattice: Lattice) -> np.ndarray:
     """Padded offsets whose cache lines hold the energy stencil of a site: rows -r..r, columns
-    -r and +r (r the stencil's reach); empty below :data:`PREFETCH_ROWS_ABOVE` sites."""
-    if lattice.n_sites <= PREFETCH_ROWS_ABOVE:
+    -r and +r (r the stencil's reach); empty when a tile has at most
+    :data:`PREFETCH_ROWS_ABOVE` sites (its data then stay in the core's cache)."""
+    if lattice.tile_capacity <= PREFETCH_ROWS_ABOVE:
         return np.zeros(0, dtype=np.int64)
     reach = int(np.abs(lattice.stencil).max())
     return np.array(
@@ -396,7 +581,11 @@ class Sweep:
     connectivity : bool
         Apply the local connectivity test (default True).
     sampling : {"boundary", "random"}
-        Target-site sampling (see the module docstring).
+        Target-site sampling (see the module docstring); "random" needs an untiled lattice.
+    visit_duration : float
+        On a tiled lattice (``lattice.tile_size > 0``), the MCS each tile runs per visit
+        [MCS]; > 0. The accuracy knob of tiled sweeps: the smaller, the closer to the untiled
+        chain, and the more often the tiles' data leave the cache (module docstring).
     compiled : bool
         False runs the same loop as plain Python (``py_func`` of every kernel): the reference
         for tests and the benchmark baseline. Same random draws, same result.
@@ -409,6 +598,7 @@ class Sweep:
         temperature: float,
         connectivity: bool = True,
         sampling: str = "boundary",
+        visit_duration: float = DEFAULT_VISIT_DURATION,
         compiled: bool = True,
     ) -> None:
         if not (isinstance(temperature, (int, float)) and math.isfinite(temperature)):
@@ -419,6 +609,15 @@ class Sweep:
             raise ValueError(f"temperature = {temperature!r} is not allowed: expected >= 0")
         if sampling not in SAMPLING:
             raise ValueError(f"sampling = {sampling!r} is not allowed: expected one of {SAMPLING}")
+        if sampling == "random" and lattice.n_tiles > 1:
+            raise ValueError(
+                f"sampling = 'random' is not allowed with tile_size = {lattice.tile_size}: "
+                "expected tile_size = 0 (random-site sampling is the untiled reference)"
+            )
+        if not (isinstance(visit_duration, (int, float)) and 0 < visit_duration < math.inf):
+            raise ValueError(
+                f"visit_duration = {visit_duration!r} is not allowed: expected a number > 0 [MCS]"
+            )
         self.lattice = lattice
         self.terms = tuple(terms)
         self.temperature = float(temperature)
@@ -436,6 +635,20 @@ class Sweep:
         self._loop = metropolis_sweep if compiled else plain_python(metropolis_sweep)
         self._tables = lattice.tables()
         self._row_hints = row_hints(lattice)
+        if lattice.n_tiles > 1 and visit_duration * lattice.tile_capacity >= 2 ** (
+            VISIT_DRAW_BITS - 2
+        ):
+            raise ValueError(
+                f"visit_duration = {visit_duration!r} is not allowed with {lattice.tile_capacity}"
+                f"-site tiles: expected visit_duration * sites per tile < 2**{VISIT_DRAW_BITS - 2}"
+            )
+        self.visit_duration = float(visit_duration)
+        self._tiling = (
+            self.visit_duration,
+            *lattice.tile_shape,
+            lattice.n_tiles // lattice.tiles_x,
+            lattice.tiles_x,
+        )
 
     def run(
         self,
@@ -454,10 +667,20 @@ class Sweep:
         slots: list[tuple | None] = [None] * len(SLOTS)
         for slot, term in zip(self._slots, self.terms, strict=True):
             slots[slot] = term.parameters()
+        rounds = duration / self.visit_duration if self.lattice.n_tiles > 1 else 0.0
+        if (rounds + 1) * self.lattice.n_tiles >= 2 ** (62 - VISIT_DRAW_BITS):
+            raise ValueError(
+                f"duration = {duration!r} is not allowed: expected fewer than "
+                f"2**{62 - VISIT_DRAW_BITS} tile visits per call (run it in parts)"
+            )
+        if state.tile_count.size != self.lattice.n_tiles:
+            raise ValueError(
+                f"state with {state.tile_count.size} tile(s) is not allowed: expected the "
+                f"lattice's {self.lattice.n_tiles} (build it with this lattice)"
+            )
         arguments = (
             state.kernel_arrays(),
             self._tables,
-            state.n_boundary,
             state.time,
             state.time + duration,
             max_attempts,
@@ -465,16 +688,16 @@ class Sweep:
             stream_key(rng),
             self._row_hints,
             self.sampling == "boundary",
+            self._tiling,
             True if self.connectivity else None,
             tuple(slots),
         )
         if self.compiled:
-            n_boundary, time, attempts, accepted = self._loop(*arguments)
+            time, attempts, accepted = self._loop(*arguments)
         else:
             # The stream's uint64 arithmetic wraps by design (potts.draws).
             with np.errstate(over="ignore"):
-                n_boundary, time, attempts, accepted = self._loop(*arguments)
-        state.n_boundary = int(n_boundary)
+                time, attempts, accepted = self._loop(*arguments)
         state.time = float(time)
         return int(attempts), int(accepted)
 

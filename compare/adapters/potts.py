@@ -34,6 +34,7 @@ import pandas as pd
 
 from potts import PottsModel, PottsParameters
 from potts.channel import ChannelParameters, add_walls, channel_layout
+from potts.lattice import MIN_TILE_SIZE
 from potts.observables import pair_t1_events
 
 from ..foam.network import FoamNetwork
@@ -82,6 +83,8 @@ def _parameters(scene: Scene, target_area: np.ndarray, large_bubble: int | None,
         mobility_estimate=scene["potts.mobility_estimate"],
         connectivity=scene["potts.connectivity"],
         sampling=scene["potts.sampling"],
+        tile_size=scene["potts.tile_size"],
+        visit_duration=scene["potts.tile_visit_mcs"],
         large_bubble=large_bubble,
         contact_to_gain=scene["potts.contact_to_gain"],
         channel=channel,
@@ -153,6 +156,17 @@ def run_potts(
     ModelRun
         Trajectory in pixels and MCS (time 0 = start of the flow), neighbour changes as T1 rows.
     """
+    tile_size = scene["potts.tile_size"]
+    if 0 < tile_size < MIN_TILE_SIZE:
+        raise SceneError(
+            f"potts.tile_size = {tile_size} is not allowed: expected 0 (no tiles) or "
+            f">= {MIN_TILE_SIZE}"
+        )
+    if tile_size > 0 and scene["potts.sampling"] == "random":
+        raise SceneError(
+            f"potts.tile_size = {tile_size} is not allowed with potts.sampling = 'random': "
+            "expected 0 (random-site sampling is the untiled reference)"
+        )
     labels, meta = rasterise(network, scene["potts.pixels_per_bubble"])
     pixels = float(meta["pixels_per_bubble"])
     target_area = network.target_area * pixels

@@ -76,6 +76,23 @@ POTTS = {
         choices=("boundary", "random"),
         doc="copy targets from the boundary set (fast) or from all sites (textbook, same chain)",
     ),
+    "tile_size": Key(
+        "int",
+        0,
+        low=0,
+        high=65536,
+        units="pixel",
+        doc="0: copy targets from the whole lattice (exact); else the side (>= 8) of the tiles "
+        "swept one at a time so that their data stay in cache (2x at 4096^2)",
+    ),
+    "tile_visit_mcs": Key(
+        "float",
+        0.25,
+        low=0.0,
+        low_open=True,
+        units="MCS",
+        doc="MCS a tile runs per visit when tile_size > 0: smaller is closer to the exact chain",
+    ),
     "feedback_time": Key(
         "float", 50.0, low=0.0, low_open=True, units="MCS", doc="response time of the flux feedback"
     ),

@@ -89,6 +89,4 @@ def apply_copy_to_state(state, lattice, y: int, x: int, old: int, new: int) -> N
     """Copy ``new`` into site (y, x) with the kernel's plain-Python body, caches updated."""
     from potts.sweep import apply_copy, plain_python
 
-    state.n_boundary = plain_python(apply_copy)(
-        state.kernel_arrays(), lattice.tables(), state.n_boundary, y, x, old, new
-    )
+    plain_python(apply_copy)(state.kernel_arrays(), lattice.tables(), y, x, old, new)

@@ -1,0 +1,179 @@
+"""Tiled sweeps: the boundary set cut into tiles, each tile swept in turn (potts.sweep)."""
+
+import numpy as np
+import pytest
+
+from potts.lattice import Lattice
+from potts.model import PottsModel, PottsParameters
+from potts.state import PottsState
+from potts.sweep import Sweep
+
+from .test_sweep import _all_terms
+
+
+def test_tiles_cover_every_site_once_also_when_the_size_does_not_divide():
+    lattice = Lattice(32, 40, 4, 16)  # 2 x 3 tiles, the last column 8 sites wide
+    assert (lattice.n_tiles, lattice.tile_capacity, lattice.tiles_x) == (6, 256, 3)
+    sites = np.arange(lattice.n_sites)
+    tiles = lattice.tile_of(sites)
+    assert np.bincount(tiles).tolist() == [256, 256, 128, 256, 256, 128]
+    y, x = np.divmod(sites, lattice.nx)
+    assert np.array_equal(tiles, (y // 16) * 3 + x // 16)
+    assert Lattice(32, 40, 4).n_tiles == 1 and Lattice(32, 40, 4, 64).n_tiles == 1
+
+
+@pytest.mark.parametrize("tile_size", [4, -8, 2.5])
+def test_bad_tile_size_is_refused_naming_it(tile_size):
+    with pytest.raises(ValueError, match="tile_size"):
+        Lattice(32, 40, 4, tile_size)
+
+
+def test_each_tile_holds_its_own_boundary_sites(random_foam):
+    lattice = Lattice(*random_foam.shape, 4, 16)
+    state = PottsState.from_labels(random_foam, lattice)
+    untiled = PottsState.from_labels(random_foam, Lattice(*random_foam.shape, 4))
+    assert state.n_boundary == untiled.n_boundary > 0
+    on_boundary = np.flatnonzero(state.unlike_count.ravel() > 0)
+    capacity = lattice.tile_capacity
+    for tile in range(lattice.n_tiles):
+        members = state.boundary_sites[tile * capacity : tile * capacity + state.tile_count[tile]]
+        expected = on_boundary[lattice.tile_of(on_boundary) == tile]
+        assert np.array_equal(np.sort(members), expected)
+        assert np.array_equal(
+            state.position_in_set[members], tile * capacity + np.arange(members.size)
+        )
+    assert state.consistency_errors(lattice) == []
+    # A member filed under the wrong tile is caught by the check.
+    broken = state.copy()
+    moved = broken.boundary_sites[0]
+    last = capacity + broken.tile_count[1]
+    broken.boundary_sites[0] = broken.boundary_sites[broken.tile_count[0] - 1]
+    broken.tile_count[0] -= 1
+    broken.boundary_sites[last] = moved
+    broken.tile_count[1] += 1
+    assert "boundary_sites" in broken.consistency_errors(lattice)
+
+
+def test_tiled_sweep_equals_its_plain_python_twin_and_keeps_every_cache(random_foam):
+    lattice = Lattice(*random_foam.shape, 4, 16)
+    start = PottsState.from_labels(random_foam, lattice)
+    results = []
+    for compiled in (True, False):
+        state = start.copy()
+        sweep = Sweep(
+            lattice, _all_terms(lattice, state), 2.0, visit_duration=0.5, compiled=compiled
+        )
+        rng = np.random.default_rng(4)
+        counts = [sweep.run(state, rng, 1.3)]
+        counts.append(sweep.run(state, rng, 5.0, max_attempts=1000))  # stops within a round
+        results.append((state, counts))
+    (fast, fast_counts), (slow, slow_counts) = results
+    assert fast_counts == slow_counts and fast_counts[0][1] + fast_counts[1][1] > 150
+    for name in ("labels", "area", "sum_x", "sum_y", "boundary_sites", "tile_count"):
+        assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
+    assert fast.time == slow.time and 1.3 < fast.time < 6.3
+    assert fast.consistency_errors(lattice) == []
+
+
+def test_long_tiled_driven_run_conserves_area_and_keeps_every_cache(random_foam):
+    lattice = Lattice(*random_foam.shape, 4, 8)  # 4 x 5 tiles: many copies cross tile edges
+    state = PottsState.from_labels(random_foam, lattice)
+    sweep = Sweep(lattice, _all_terms(lattice, state, force=1.0), 1.5)
+    rng = np.random.default_rng(6)
+    for _ in range(100):
+        sweep.run(state, rng, 1.0)
+    assert state.time == pytest.approx(100.0, abs=1e-9)
+    assert state.area.sum() == lattice.n_sites
+    assert state.consistency_errors(lattice) == []
+    start = PottsState.from_labels(random_foam, lattice)
+    assert np.mean(state.sum_x / state.area - start.sum_x / start.area) > 5.0
+
+
+def test_tiled_state_resumes_bit_identically_from_a_file(random_foam, tmp_path):
+    lattice = Lattice(*random_foam.shape, 4, 16)
+    state = PottsState.from_labels(random_foam, lattice)
+    sweep = Sweep(lattice, _all_terms(lattice, state), 1.5)
+    rng = np.random.default_rng(2)
+    sweep.run(state, rng, 3.0)
+    state.rng_state = rng.bit_generator.state
+    state.save(tmp_path / "tiled.npz")
+    sweep.run(state, rng, 3.0)
+    loaded = PottsState.load(tmp_path / "tiled.npz")
+    resumed = np.random.default_rng()
+    resumed.bit_generator.state = loaded.rng_state
+    sweep.run(loaded, resumed, 3.0)
+    assert np.array_equal(loaded.labels, state.labels) and loaded.time == state.time
+    assert np.array_equal(loaded.boundary_sites, state.boundary_sites)
+    # A state cut into other tiles is refused, not silently misread.
+    with pytest.raises(ValueError, match="tile"):
+        Sweep(Lattice(*random_foam.shape, 4), sweep.terms, 1.5).run(loaded, resumed, 1.0)
+
+
+def _mean_velocity(labels, tile_size, visit_duration, seeds):
+    """Mean x velocity of the bubbles [pixel/MCS] under a fixed drive, one value per seed."""
+    velocities = []
+    for seed in range(seeds):
+        parameters = PottsParameters(
+            temperature=1.5, drive_force=0.05, tile_size=tile_size, visit_duration=visit_duration
+        )
+        model = PottsModel(labels, parameters, seed=seed)
+        start = (model.state.sum_x / model.state.area).mean()
+        model.run(200, sample_every=None)
+        velocities.append(((model.state.sum_x / model.state.area).mean() - start) / 200)
+    return np.array(velocities)
+
+
+def test_tiled_flow_has_the_untiled_mobility_at_short_visits(random_foam):
+    """The accuracy knob: the drift under a fixed drive, tiled against untiled.
+
+    Bubbles that straddle a tile edge move in steps: while one tile runs, the far side of the
+    bubble is frozen and its area constraint stops the near side after a pixel or two. On this
+    foam the tiles (16 pixels) are barely wider than the bubbles (about 10), the worst case.
+    Measured (24 seeds each, 2026-12-16): untiled 0.0275 +- 0.0004 pixel/MCS; 0.25-MCS visits
+    0.0280 +- 0.0005 (+2 %, within errors); 1-MCS visits 0.0226 +- 0.0004 (-18 %). The second
+    check shows that this comparison sees the bias it guards against.
+    """
+    exact = _mean_velocity(random_foam, 0, 0.25, 24)
+    short = _mean_velocity(random_foam, 16, 0.25, 24)
+    long = _mean_velocity(random_foam, 16, 1.0, 24)
+
+    def z_score(a, b):
+        return abs(a.mean() - b.mean()) / np.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size)
+
+    assert exact.mean() > 0.02  # a real flow: 5.5 pixels, half a bubble, in 200 MCS
+    assert z_score(short, exact) < 3.0
+    assert z_score(long, exact) > 5.0 and long.mean() < exact.mean()
+
+
+def test_tiled_relaxation_and_area_statistics_are_the_untiled_ones(random_foam):
+    """Energy relaxation per MCS and area fluctuations, tiled (0.25-MCS visits) and untiled."""
+    hot = PottsModel(random_foam, PottsParameters(temperature=8.0), seed=0)
+    hot.run(10)
+    curves, variances = {}, {}
+    for tile_size in (0, 16):
+        lattice = Lattice(*random_foam.shape, 4, tile_size)
+        energies, spreads = [], []
+        for seed in range(10):
+            state = PottsState.from_labels(hot.state.labels, lattice)
+            sweep = Sweep(lattice, _all_terms(lattice, state, force=0.0)[:2], 2.0)
+            rng = np.random.default_rng(seed)
+            curve = [state.perimeter.sum() / 2]
+            for _ in range(30):
+                sweep.run(state, rng, 1.0)
+                curve.append(state.perimeter.sum() / 2)
+            excess = []
+            for _ in range(40):
+                sweep.run(state, rng, 1.0)
+                excess.append(state.area - sweep.terms[1].target_area)
+            energies.append(curve)
+            spreads.append(np.var(excess))
+        curves[tile_size], variances[tile_size] = np.array(energies), np.array(spreads)
+
+    def z_score(a, b):
+        error = np.sqrt(a.var(axis=0, ddof=1) / len(a) + b.var(axis=0, ddof=1) / len(b))
+        return np.abs(a.mean(axis=0) - b.mean(axis=0)) / error
+
+    drop = curves[0][:, 0].mean() - curves[0][:, -1].mean()
+    assert drop > 20 * curves[0][:, -1].std()  # a real relaxation
+    assert np.max(z_score(curves[16][:, 1:], curves[0][:, 1:])) < 4.0
+    assert z_score(variances[16], variances[0]) < 3.0
