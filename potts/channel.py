@@ -57,9 +57,9 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
+from .copy import apply_copy
 from .lattice import Lattice
 from .state import PottsState
-from .sweep import apply_copy
 
 # Back-wall columns at the inlet: the reach of the order-6 stencil.
 BACK_WALL = 3
@@ -282,7 +282,7 @@ def _merge_small_pieces(
 def relabel_sites(arrays, tables, sites_y, sites_x, new):
     """Give the sites ``(sites_y[k], sites_x[k])`` label ``new``, one exact copy at a time.
 
-    Each site goes through :func:`~potts.sweep.apply_copy`, so every cache stays what a rebuild
+    Each site goes through :func:`~potts.copy.apply_copy`, so every cache stays what a rebuild
     gives. A free slot (area 0) has no centroid: its first site is placed against a phantom
     copy of itself, removed right after (integer sums, exact).
     """

@@ -4,7 +4,7 @@
 state ``key + counter * GOLDEN``: the Weyl sequence of its state, scrambled by its finaliser, is a
 generator that passes BigCrush, and here any member of the sequence is computed directly from its
 number. That is what the sweep needs: it reads the draw of attempt ``i + 16`` at attempt ``i`` to
-start loading what that attempt will touch (``sweep.metropolis_sweep``), with no buffer of drawn
+start loading what that attempt will touch (:func:`potts.visit.visit`), with no buffer of drawn
 numbers to carry between calls or to save in a checkpoint.
 
 The key of a call comes from the run's :class:`numpy.random.Generator` (one 64-bit integer per

@@ -12,7 +12,7 @@ the copy attempt 1.5x faster on lattices that fit in cache.
 The lattice may also be cut into *tiles* (``tile_size``), squares of ``tile_size`` sites a side
 (the last row and column of tiles shorter when the size does not divide the lattice). Each tile
 keeps its own boundary set, so that a sweep can work on one tile at a time, its data in the
-core's cache (:mod:`potts.sweep`). ``tile_size = 0`` is one tile: the whole lattice.
+core's cache (:mod:`potts.tiles`). ``tile_size = 0`` is one tile: the whole lattice.
 """
 
 from __future__ import annotations
@@ -209,7 +209,7 @@ class Lattice:
         return (y + HALO) * self.padded_width + x + HALO
 
     def tables(self) -> tuple:
-        """The index tables every copy kernel takes, as one tuple (see ``sweep.apply_copy``).
+        """The index tables every copy kernel takes, as one tuple (see ``potts.copy.apply_copy``).
 
         ``(padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx,
         tile_of_row, tile_of_column, tile_capacity)``.

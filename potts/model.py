@@ -62,7 +62,7 @@ class PottsParameters:
     tile_size : int
         0: the sweep draws targets from the whole lattice (the exact chain). Otherwise the side
         of the square tiles [pixel] that the sweep visits one at a time, in a fresh random order
-        each round, so that a tile's data stay in the core's cache (:mod:`potts.sweep`); >= 8.
+        each round, so that a tile's data stay in the core's cache (:mod:`potts.tiles`); >= 8.
     visit_duration : float
         MCS each tile runs per visit when ``tile_size > 0`` [MCS]; > 0. The smaller, the closer
         to the untiled chain and the slower.

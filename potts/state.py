@@ -86,7 +86,7 @@ class PottsState:
         self.padded_labels = pad_labels(self.labels)
 
     def kernel_arrays(self) -> tuple:
-        """The arrays every copy kernel updates, as one tuple (see ``sweep.apply_copy``).
+        """The arrays every copy kernel updates, as one tuple (see ``potts.copy.apply_copy``).
 
         ``(labels, padded_labels, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites,
         position_in_set, tile_count)``, the arrays themselves (updated in place), not copies.

@@ -87,6 +87,7 @@ def disc(shape: tuple[int, int], radius: float, angle: float = 0.0, aspect: floa
 
 def apply_copy_to_state(state, lattice, y: int, x: int, old: int, new: int) -> None:
     """Copy ``new`` into site (y, x) with the kernel's plain-Python body, caches updated."""
-    from potts.sweep import apply_copy, plain_python
+    from potts.copy import apply_copy
+    from potts.sweep import plain_python
 
     plain_python(apply_copy)(state.kernel_arrays(), lattice.tables(), y, x, old, new)

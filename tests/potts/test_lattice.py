@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from potts.lattice import HALO, RING, Lattice, flat_line_tension, neighbour_stencil, pad_labels
-from potts.sweep import site_row
+from potts.visit import site_row
 
 
 @pytest.mark.parametrize(("order", "count"), [(1, 4), (2, 8), (3, 12), (4, 20), (5, 24), (6, 28)])

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 from numba import types
 
+from potts.copy import keeps_bubbles_connected
 from potts.lattice import HALO, RING, Lattice
 from potts.model import PottsModel, PottsParameters
 from potts.observables import component_count, max_component_count
 from potts.state import PottsState
-from potts.sweep import Sweep, keeps_bubbles_connected, metropolis_sweep, plain_python
+from potts.sweep import Sweep, metropolis_sweep, plain_python
 from potts.terms import KERNEL_REQUESTS, AreaConstraint, BoundaryEnergy, CentreOfMassDrive
 
 

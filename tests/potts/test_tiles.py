@@ -1,4 +1,4 @@
-"""Tiled sweeps: the boundary set cut into tiles, each tile swept in turn (potts.sweep)."""
+"""Tiled sweeps: the boundary set cut into tiles, each tile swept in turn (potts.tiles)."""
 
 import numpy as np
 import pytest
