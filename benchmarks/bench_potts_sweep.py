@@ -17,7 +17,8 @@ What is measured
   close the cost per MCS is to linear in N;
 * the same at 1024^2 and 4096^2 with tiled sweeps (256^2 tiles, 0.25-MCS visits), against
   untiled at the same size and against untiled 256^2, and the cost of the visit length, the
-  tiled sweep's accuracy knob (its bias is measured in tests/potts/test_tiles.py);
+  tiled sweep's accuracy knob (its bias is measured in tests/potts/test_tiles.py); and two
+  threads on the largest lattice that 768-pixel steps fit (tile counts multiples of 3);
 * the same lattice with the area and drive terms listed but inert (lambda ~ 0, f = 0: the same
   dynamics) against not listed: what is not listed is not compiled in and costs nothing;
 * the plain-Python reference loop (the same code, ``compiled=False``) on 256^2: the ratio;
@@ -79,6 +80,7 @@ def attempt_rate(
     inert=False,
     tile_size=0,
     visit_duration=0.25,
+    threads=1,
 ):
     """Copy attempts per second for the listed terms (seconds measured after a warm-up).
 
@@ -106,6 +108,7 @@ def attempt_rate(
         1.0,
         connectivity=connectivity,
         visit_duration=visit_duration,
+        threads=threads,
         compiled=compiled,
     )
     rng = np.random.default_rng(seed)
@@ -163,6 +166,16 @@ def main() -> None:
             f"{rates[256] / rate:8.2f}x"
         )
     size = sizes[-1][0]
+    threaded = size - size % (3 * TILE)
+    if threaded >= 6 * TILE:  # at least two tiles of each colour per row
+        labels = brick_foam(threaded)
+        one, _, _, _ = attempt_rate(labels, full, 2 * sizes[-1][1], tile_size=TILE)
+        two, _, _, _ = attempt_rate(labels, full, 2 * sizes[-1][1], tile_size=TILE, threads=2)
+        print(
+            f"\n2 threads, {threaded}^2 in {TILE}^2 tiles (tile counts multiples of 3): "
+            f"{two:.3e} boundary att/s, {two / one:.2f}x one thread in the same run "
+            "(the same states)"
+        )
     print(f"\nwhat a tile visit's length costs ({size}^2, tile {TILE}; shorter is more exact)")
     for visit in (0.05, 0.25, 1.0):
         rate, site_rate, _, _ = attempt_rate(

@@ -66,6 +66,8 @@ class PottsParameters:
     visit_duration : float
         MCS each tile runs per visit when ``tile_size > 0`` [MCS]; > 0. The smaller, the closer
         to the untiled chain and the slower.
+    threads : int
+        Threads of a tiled sweep (:class:`~potts.sweep.Sweep`); the result does not depend on it.
     large_bubble : int or None
         Label of the large bubble (LB); None: the bubble of largest target area if it exceeds
         twice the median, else no LB.
@@ -92,6 +94,7 @@ class PottsParameters:
     sampling: str = "boundary"
     tile_size: int = 0
     visit_duration: float = DEFAULT_VISIT_DURATION
+    threads: int = 1
     large_bubble: int | None = None
     contact_to_gain: int = 3
     channel: ChannelParameters | None = None
@@ -194,6 +197,7 @@ class PottsModel:
             connectivity=self.parameters.connectivity,
             sampling=self.parameters.sampling,
             visit_duration=self.parameters.visit_duration,
+            threads=self.parameters.threads,
             compiled=compiled,
         )
         self.small_bubbles = self.bubbles[self.bubbles != self.large_bubble]

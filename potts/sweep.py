@@ -26,7 +26,14 @@ from .lattice import Lattice
 from .state import PottsState
 from .terms.base import HamiltonianTerm
 from .terms.compose import SLOTS
-from .tiles import VISIT_DRAW_BITS, tiled_sweep
+from .tiles import (
+    VISIT_DRAW_BITS,
+    colour_gap,
+    largest_bubble_reach,
+    threads_are_safe,
+    tiled_sweep,
+    tiled_sweep_in_threads,
+)
 from .visit import visit
 
 SAMPLING = ("boundary", "random")
@@ -156,6 +163,11 @@ class Sweep:
         On a tiled lattice (``lattice.tile_size > 0``), the MCS each tile runs per visit
         [MCS]; > 0. The accuracy knob of tiled sweeps: the smaller, the closer to the untiled
         chain, and the more often the tiles' data leave the cache (module docstring).
+    threads : int
+        Threads for a tiled lattice: the tiles of a colour run at once (:mod:`potts.tiles`)
+        when the tile counts are multiples of 3 and no bubble reaches across two tiles of a
+        colour (checked at each :meth:`run`; otherwise one thread). The states are the same
+        bit for bit whatever the number. >= 1.
     compiled : bool
         False runs the same loop as plain Python (``py_func`` of every kernel): the reference
         for tests and the benchmark baseline. Same random draws, same result.
@@ -169,6 +181,7 @@ class Sweep:
         connectivity: bool = True,
         sampling: str = "boundary",
         visit_duration: float = DEFAULT_VISIT_DURATION,
+        threads: int = 1,
         compiled: bool = True,
     ) -> None:
         if not (isinstance(temperature, (int, float)) and math.isfinite(temperature)):
@@ -212,6 +225,15 @@ class Sweep:
                 f"visit_duration = {visit_duration!r} is not allowed with {lattice.tile_capacity}"
                 f"-site tiles: expected visit_duration * sites per tile < 2**{VISIT_DRAW_BITS - 2}"
             )
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+            raise ValueError(f"threads = {threads!r} is not allowed: expected an int >= 1")
+        self.threads = int(threads)
+        self.last_run_in_threads = False
+        height, width = lattice.tile_shape
+        self._colour_gap = min(
+            colour_gap(np.diff(np.append(np.arange(0, lattice.ny, height), lattice.ny))),
+            colour_gap(np.diff(np.append(np.arange(0, lattice.nx, width), lattice.nx))),
+        )
         self.visit_duration = float(visit_duration)
         self._tiling = (
             self.visit_duration,
@@ -248,6 +270,8 @@ class Sweep:
                 f"state with {state.tile_count.size} tile(s) is not allowed: expected the "
                 f"lattice's {self.lattice.n_tiles} (build it with this lattice)"
             )
+        in_threads = self._in_threads(state, duration, max_attempts)
+        self.last_run_in_threads = in_threads
         arguments = (
             state.kernel_arrays(),
             self._tables,
@@ -262,7 +286,11 @@ class Sweep:
             True if self.connectivity else None,
             tuple(slots),
         )
-        if self.compiled:
+        if in_threads:
+            # tiled_sweep's arguments: no max_attempts, no sampling flag (boundary sampling).
+            threaded = (*arguments[:4], *arguments[5:8], *arguments[9:])
+            time, attempts, accepted = tiled_sweep_in_threads(self.threads, threaded)
+        elif self.compiled:
             time, attempts, accepted = self._loop(*arguments)
         else:
             # The stream's uint64 arithmetic wraps by design (potts.draws).
@@ -270,6 +298,19 @@ class Sweep:
                 time, attempts, accepted = self._loop(*arguments)
         state.time = float(time)
         return int(attempts), int(accepted)
+
+    def _in_threads(self, state: PottsState, duration: float, max_attempts: int) -> bool:
+        """Whether this call may run the tiles of a colour on several threads."""
+        if not (
+            self.threads > 1
+            and self.compiled
+            and self.lattice.n_tiles > 1
+            and max_attempts >= 2**62
+            and self._colour_gap > 0
+        ):
+            return False
+        reach = largest_bubble_reach(state.labels, state.sum_x, state.sum_y, state.area)
+        return threads_are_safe(self._colour_gap, reach, duration)
 
     def total_energy(self, state: PottsState) -> float:
         """Sum of the active terms' NumPy reference energies [J]."""

@@ -93,6 +93,14 @@ POTTS = {
         units="MCS",
         doc="MCS a tile runs per visit when tile_size > 0: smaller is closer to the exact chain",
     ),
+    "threads": Key(
+        "int",
+        1,
+        low=1,
+        high=256,
+        doc="threads of a tiled sweep (tile counts multiples of 3); the result does not depend "
+        "on it",
+    ),
     "feedback_time": Key(
         "float", 50.0, low=0.0, low_open=True, units="MCS", doc="response time of the flux feedback"
     ),

@@ -47,6 +47,7 @@ def test_quick_scene_runs_with_the_contract_columns():
         ("potts.pixels_per_bubble=9", "potts.pixels_per_bubble"),
         ("potts.tile_size=4", "potts.tile_size"),
         ("potts.tile_visit_mcs=0", "potts.tile_visit_mcs"),
+        ("potts.threads=0", "potts.threads"),
     ],
 )
 def test_bad_input_exits_2_naming_the_key_and_leaves_nothing(tmp_path, override, key):

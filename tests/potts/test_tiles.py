@@ -7,6 +7,7 @@ from potts.lattice import Lattice
 from potts.model import PottsModel, PottsParameters
 from potts.state import PottsState
 from potts.sweep import Sweep
+from potts.tiles import colour_gap, largest_bubble_reach, threads_are_safe
 
 from .test_sweep import _all_terms
 
@@ -177,3 +178,77 @@ def test_tiled_relaxation_and_area_statistics_are_the_untiled_ones(random_foam):
     assert drop > 20 * curves[0][:, -1].std()  # a real relaxation
     assert np.max(z_score(curves[16][:, 1:], curves[0][:, 1:])) < 4.0
     assert z_score(variances[16], variances[0]) < 3.0
+
+
+def test_colour_gap_is_the_two_tiles_between_tiles_of_a_colour():
+    assert colour_gap(np.array([16] * 6)) == 32
+    assert colour_gap(np.array([16, 16, 16, 16, 16, 4])) == 20  # around the short last tile
+    assert colour_gap(np.array([16] * 3)) == np.inf  # one tile of each colour per row
+    assert colour_gap(np.array([16] * 4)) == 0  # the colouring does not close: no threads
+
+
+def test_largest_bubble_reach_equals_its_numpy_reference_across_the_edges():
+    labels = np.zeros((40, 60), dtype=np.int32)
+    labels[:, 55:] = 1  # bubble 1 wraps the x edge: columns 55..59 and 0..4
+    labels[:, :5] = 1
+    labels[10:14, 20:50] = 2  # a 4 x 30 bar
+    state = PottsState.from_labels(labels, Lattice(40, 60, 4))
+    reach = largest_bubble_reach(state.labels, state.sum_x, state.sum_y, state.area)
+    centroids = state.centroids()
+    yy, xx = np.mgrid[0:40, 0:60]
+    dx = xx - centroids[labels, 0]
+    dy = yy - centroids[labels, 1]
+    dx -= 60 * np.floor(dx / 60 + 0.5)
+    dy -= 40 * np.floor(dy / 40 + 0.5)
+    assert reach == np.max(np.maximum(np.abs(dx), np.abs(dy)))
+    # Bubble 1 reaches 19.5 rows; read without the wrap it would reach 29.5 columns.
+    assert 19.5 <= reach < 29
+    assert threads_are_safe(gap=100.0, reach=14.5, duration=1.0)
+    assert not threads_are_safe(gap=40.0, reach=14.5, duration=1.0)
+
+
+def _bricks(size=192):
+    """size x size labels of 10 x 10 bricks, alternate rows shifted by half a brick."""
+    rows = np.arange(size)[:, None] // 10
+    columns = (np.arange(size)[None, :] + 5 * (rows % 2)) // 10 % (size // 10)
+    labels = np.unique(rows * (size // 10) + columns, return_inverse=True)[1]
+    return labels.reshape(size, size).astype(np.int32)
+
+
+def test_threads_give_the_one_thread_states_bit_for_bit():
+    # 6 x 6 tiles of 32 sites: four tiles per colour, 64 pixels apart; 100-pixel bricks.
+    labels = _bricks()
+    lattice = Lattice(192, 192, 4, 32)
+    finals = []
+    for threads in (1, 2):
+        state = PottsState.from_labels(labels, lattice)
+        sweep = Sweep(lattice, _all_terms(lattice, state, force=0.5), 1.0, threads=threads)
+        rng = np.random.default_rng(12)
+        used = []
+        for _ in range(6):
+            sweep.run(state, rng, 1.0)
+            used.append(sweep.last_run_in_threads)
+        assert used == [threads > 1] * 6
+        finals.append(state)
+    one, two = finals
+    for name in ("labels", "area", "perimeter", "sum_x", "sum_y", "boundary_sites", "tile_count"):
+        assert np.array_equal(getattr(one, name), getattr(two, name)), name
+    assert one.time == two.time == pytest.approx(6.0)
+    assert two.consistency_errors(lattice) == []
+
+
+def test_threads_step_back_to_one_when_a_bubble_reaches_across_the_gap(random_foam):
+    # 4 x 5 tiles, not multiples of 3: the colouring does not close around the box.
+    lattice = Lattice(*random_foam.shape, 4, 8)
+    state = PottsState.from_labels(random_foam, lattice)
+    sweep = Sweep(lattice, _all_terms(lattice, state), 1.0, threads=2)
+    sweep.run(state, np.random.default_rng(1), 1.0)
+    assert not sweep.last_run_in_threads
+    labels = _bricks()
+    labels[50:56, 20:90] = labels[50, 20]  # one brick grows a 70-pixel bar: wider than the gap
+    lattice = Lattice(192, 192, 4, 32)
+    state = PottsState.from_labels(labels, lattice)
+    sweep = Sweep(lattice, _all_terms(lattice, state), 1.0, threads=2)
+    sweep.run(state, np.random.default_rng(1), 1.0)
+    assert not sweep.last_run_in_threads
+    assert state.consistency_errors(lattice) == []
