@@ -23,6 +23,11 @@ What is measured
   dynamics) against not listed: what is not listed is not compiled in and costs nothing;
 * the plain-Python reference loop (the same code, ``compiled=False``) on 256^2: the ratio;
 * MCS/s on the default-sized foam (24 x 14 hexagonal bubbles of 100 pixels, LB of 20).
+
+How: every case is set up once, then timed in rounds, each round one chunk of every case in
+turn; a case's figure is its best chunk. The machine may be shared (another tenant on the other
+core), and its speed drifts by 2x over minutes: interleaving puts the chunks that a ratio
+compares close in time, and the best chunk is the one least disturbed.
 """
 
 from __future__ import annotations
@@ -70,86 +75,130 @@ def machine() -> str:
     return f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
-def attempt_rate(
-    labels,
-    names,
-    attempts,
-    connectivity=True,
-    compiled=True,
-    seed=1,
-    inert=False,
-    tile_size=0,
-    visit_duration=0.25,
-    threads=1,
-):
-    """Copy attempts per second for the listed terms (seconds measured after a warm-up).
-
-    Each timed chunk runs the MCS that ``attempts / 3`` boundary attempts take at the start,
-    so tiled and untiled sweeps do the same work. Returns ``(boundary attempts/s, site
-    attempts/s, accepted fraction, B/N)`` of the fastest chunk.
+class Case:
+    """One benchmarked sweep: a lattice, its terms and options, ready to run timed chunks.
 
     ``inert=True`` gives the area and drive terms negligible coefficients (lambda = 1e-12,
     f = 0): they are computed but change dH by < 1e-9, so the dynamics is that of the run
     without them (only zero-cost copies now draw an acceptance number, ~exp(-1e-12)) and the
-    time difference is their cost.
+    time difference is their cost. A chunk runs the MCS that ``attempts`` boundary attempts
+    take at the start, so tiled and untiled sweeps do the same work.
     """
-    lattice = Lattice(*labels.shape, 4, tile_size)
-    state = PottsState.from_labels(labels, lattice)
-    target = state.area.astype(float)
-    available = {
-        "boundary": lambda: BoundaryEnergy(lattice, 1.0),
-        "area": lambda: AreaConstraint(target, 1e-12 if inert else 1.0),
-        "drive": lambda: CentreOfMassDrive(target, 0.0 if inert else 0.05, lattice.nx),
-    }
-    terms = [available[name]() for name in names]
-    sweep = Sweep(
-        lattice,
-        terms,
-        1.0,
-        connectivity=connectivity,
-        visit_duration=visit_duration,
-        threads=threads,
-        compiled=compiled,
-    )
-    rng = np.random.default_rng(seed)
-    sweep.run(state, rng, min(attempts, 20_000) / state.n_boundary)  # compile, warm caches
-    chunk = attempts / 3 / state.n_boundary  # MCS
-    # Best of three chunks: the machine may be shared, and a slow chunk measures the others.
-    best, best_sites, total, total_accepted = 0.0, 0.0, 0, 0
-    for _ in range(3):
-        start, start_time = time.perf_counter(), state.time
-        done, accepted = sweep.run(state, rng, chunk)
+
+    def __init__(
+        self,
+        labels,
+        names,
+        attempts,
+        connectivity=True,
+        compiled=True,
+        inert=False,
+        tile_size=0,
+        visit_duration=0.25,
+        threads=1,
+    ):
+        self.lattice = Lattice(*labels.shape, 4, tile_size)
+        self.state = PottsState.from_labels(labels, self.lattice)
+        target = self.state.area.astype(float)
+        available = {
+            "boundary": lambda: BoundaryEnergy(self.lattice, 1.0),
+            "area": lambda: AreaConstraint(target, 1e-12 if inert else 1.0),
+            "drive": lambda: CentreOfMassDrive(target, 0.0 if inert else 0.05, self.lattice.nx),
+        }
+        terms = [available[name]() for name in names]
+        self.sweep = Sweep(
+            self.lattice,
+            terms,
+            1.0,
+            connectivity=connectivity,
+            visit_duration=visit_duration,
+            threads=threads,
+            compiled=compiled,
+        )
+        self.rng = np.random.default_rng(1)
+        self.sweep.run(self.state, self.rng, min(attempts, 20_000) / self.state.n_boundary)
+        self.chunk = attempts / self.state.n_boundary  # MCS
+        self.best = (0.0, 0.0)  # boundary attempts/s, site attempts/s
+        self.attempts = self.accepted = 0
+
+    def time_chunk(self) -> None:
+        start, start_time = time.perf_counter(), self.state.time
+        done, accepted = self.sweep.run(self.state, self.rng, self.chunk)
         elapsed = time.perf_counter() - start
-        if done / elapsed > best:
-            best = done / elapsed
-            best_sites = (state.time - start_time) * lattice.n_sites / elapsed
-        total += done
-        total_accepted += accepted
-    return best, best_sites, total_accepted / total, state.n_boundary / lattice.n_sites
+        sites = (self.state.time - start_time) * self.lattice.n_sites / elapsed
+        self.best = max(self.best, (done / elapsed, sites))
+        self.attempts += done
+        self.accepted += accepted
+
+    @property
+    def rate(self) -> float:
+        return self.best[0]
+
+    @property
+    def site_rate(self) -> float:
+        return self.best[1]
+
+    @property
+    def accepted_fraction(self) -> float:
+        return self.accepted / self.attempts
+
+    @property
+    def boundary_fraction(self) -> float:
+        return self.state.n_boundary / self.lattice.n_sites
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="skip the 4096^2 lattice")
+    parser.add_argument("--rounds", type=int, default=4, help="timed chunks per case")
     args = parser.parse_args()
     print(f"machine: {machine()}")
     print(f"python {platform.python_version()}, numpy {np.__version__}")
     full = ("boundary", "area", "drive")
-    sizes = [(256, 20_000_000), (1024, 20_000_000)]
-    if not args.quick:
-        sizes.append((4096, 10_000_000))
-    print("\norder 4, boundary + area + drive, connectivity on, T = 1")
+    sizes = [(256, 5_000_000), (1024, 5_000_000)] + ([] if args.quick else [(4096, 8_000_000)])
+    largest, large_chunk = sizes[-1]
+    untiled = {size: Case(brick_foam(size), full, chunk) for size, chunk in sizes}
+    tiled = {size: Case(brick_foam(size), full, chunk, tile_size=TILE) for size, chunk in sizes[1:]}
+    visits = {
+        visit: Case(brick_foam(largest), full, large_chunk, tile_size=TILE, visit_duration=visit)
+        for visit in (0.05, 1.0)
+    }
+    visits[0.25] = tiled[largest]
+    threaded_size = largest - largest % (3 * TILE)
+    threads = {}
+    if threaded_size >= 6 * TILE:  # at least two tiles of each colour per row
+        threads = {
+            count: Case(brick_foam(threaded_size), full, large_chunk, tile_size=TILE, threads=count)
+            for count in (1, 2)
+        }
+    small = brick_foam(256)
+    variants = {
+        "boundary + inert area + inert drive": Case(small, full, 5_000_000, inert=True),
+        "boundary + inert area": Case(small, ("boundary", "area"), 5_000_000, inert=True),
+        "boundary + inert drive": Case(small, ("boundary", "drive"), 5_000_000, inert=True),
+        "boundary only": Case(small, ("boundary",), 5_000_000, inert=True),
+        "boundary only, connectivity off": Case(
+            small, ("boundary",), 5_000_000, connectivity=False, inert=True
+        ),
+    }
+    reference = Case(small, full, 10_000, compiled=False)
+    cases = [*untiled.values(), *tiled.values(), *visits.values(), *threads.values()]
+    cases += [*variants.values(), reference]
+    for _ in range(args.rounds):
+        for case in dict.fromkeys(cases):  # each case once per round
+            case.time_chunk()
+
+    print(f"\norder 4, boundary + area + drive, connectivity on, T = 1 (best of {args.rounds})")
     print(
         f"{'lattice':>10} {'boundary att/s':>15} {'site att/s':>12} {'accepted':>9} {'B/N':>6} "
         f"{'ns/attempt':>11} {'vs 256^2':>9}"
     )
-    rates = {}
-    for size, attempts in sizes:
-        rate, site_rate, accepted, fraction = attempt_rate(brick_foam(size), full, attempts)
-        rates[size] = rate
+    base = untiled[256].rate
+    for size, case in untiled.items():
         print(
-            f"{size:>5}^2    {rate:15.3e} {site_rate:12.3e} {accepted:9.2%} {fraction:6.2f} "
-            f"{1e9 / rate:11.1f} {rates[256] / rate:8.2f}x"
+            f"{size:>5}^2    {case.rate:15.3e} {case.site_rate:12.3e} "
+            f"{case.accepted_fraction:9.2%} {case.boundary_fraction:6.2f} "
+            f"{1e9 / case.rate:11.1f} {base / case.rate:8.2f}x"
         )
     print(
         f"\ntiled sweeps (potts.tile_size = {TILE}, potts.tile_visit_mcs = 0.25): each tile's data "
@@ -159,44 +208,30 @@ def main() -> None:
         f"{'lattice':>10} {'boundary att/s':>15} {'site att/s':>12} {'vs untiled':>11} "
         f"{'vs 256^2':>9}"
     )
-    for size, attempts in sizes[1:]:
-        rate, site_rate, _, _ = attempt_rate(brick_foam(size), full, 2 * attempts, tile_size=TILE)
+    for size, case in tiled.items():
         print(
-            f"{size:>5}^2    {rate:15.3e} {site_rate:12.3e} {rate / rates[size]:10.2f}x "
-            f"{rates[256] / rate:8.2f}x"
+            f"{size:>5}^2    {case.rate:15.3e} {case.site_rate:12.3e} "
+            f"{case.rate / untiled[size].rate:10.2f}x {base / case.rate:8.2f}x"
         )
-    size = sizes[-1][0]
-    threaded = size - size % (3 * TILE)
-    if threaded >= 6 * TILE:  # at least two tiles of each colour per row
-        labels = brick_foam(threaded)
-        one, _, _, _ = attempt_rate(labels, full, 2 * sizes[-1][1], tile_size=TILE)
-        two, _, _, _ = attempt_rate(labels, full, 2 * sizes[-1][1], tile_size=TILE, threads=2)
+    if threads:
         print(
-            f"\n2 threads, {threaded}^2 in {TILE}^2 tiles (tile counts multiples of 3): "
-            f"{two:.3e} boundary att/s, {two / one:.2f}x one thread in the same run "
-            "(the same states)"
+            f"\n2 threads, {threaded_size}^2 in {TILE}^2 tiles (tile counts multiples of 3): "
+            f"{threads[2].rate:.3e} boundary att/s, {threads[2].rate / threads[1].rate:.2f}x "
+            "one thread (the same states)"
         )
-    print(f"\nwhat a tile visit's length costs ({size}^2, tile {TILE}; shorter is more exact)")
-    for visit in (0.05, 0.25, 1.0):
-        rate, site_rate, _, _ = attempt_rate(
-            brick_foam(size), full, 2 * sizes[-1][1], tile_size=TILE, visit_duration=visit
+    print(f"\nwhat a tile visit's length costs ({largest}^2, tile {TILE}; shorter is more exact)")
+    for visit, case in sorted(visits.items()):
+        print(
+            f"  tile_visit_mcs = {visit:<5} {case.site_rate:12.3e} site att/s  "
+            f"({case.rate:.3e} boundary)"
         )
-        print(f"  tile_visit_mcs = {visit:<5} {site_rate:12.3e} site att/s  ({rate:.3e} boundary)")
     print("\nwhat is not listed costs nothing (256^2; area and drive inert: same dynamics)")
-    labels = brick_foam(256)
-    variants = [
-        ("boundary + inert area + inert drive", full, True),
-        ("boundary + inert area", ("boundary", "area"), True),
-        ("boundary + inert drive", ("boundary", "drive"), True),
-        ("boundary only", ("boundary",), True),
-        ("boundary only, connectivity off", ("boundary",), False),
-    ]
-    for title, names, connectivity in variants:
-        rate, _, accepted, _ = attempt_rate(labels, names, 20_000_000, connectivity, inert=True)
-        print(f"  {title:<40} {rate:10.3e} attempts/s  (accepted {accepted:.3%})")
-    reference, _, _, _ = attempt_rate(labels, full, 30_000, compiled=False)
-    print(f"\nplain-Python reference loop, 256^2: {reference:.3e} attempts/s")
-    print(f"compiled / reference: {rates[256] / reference:.0f}x")
+    for title, case in variants.items():
+        print(
+            f"  {title:<40} {case.rate:10.3e} attempts/s  (accepted {case.accepted_fraction:.3%})"
+        )
+    print(f"\nplain-Python reference loop, 256^2: {reference.rate:.3e} attempts/s")
+    print(f"compiled / reference: {base / reference.rate:.0f}x")
     foam = hexagonal_foam(24, 14, 100)
     ny, nx = foam.shape
     foam = merge_bubbles(foam, (0.3 * nx, 0.5 * ny), 20)
