@@ -74,3 +74,14 @@ def test_neighbour_changes_are_paired_into_t1_rows():
     lb = run.summary_extra["large_bubble_label"]
     assert np.array_equal(events["involves_lb"], (bubbles == lb).any(axis=1))
     assert run.trajectory["t1_lb"].iloc[-1] == events["involves_lb"].sum() > 0
+
+
+def test_tiled_scene_runs_on_tiles_with_the_imposed_flux():
+    # The quick lattice cut into 16-pixel tiles, visited 0.25 MCS at a time: the run uses the
+    # tiled boundary set and the feedback still imposes v0 on the small bubbles.
+    overrides = [*QUICK, "potts.tile_size=16", "effects.flow.velocity=0.05"]
+    run = run_potts(load_scene("quick", overrides), build_foam(load_scene("quick", overrides)))
+    state = run.state["state"]
+    assert state.tile_count.size > 20 and state.n_boundary == state.tile_count.sum()
+    assert state.area.sum() == state.labels.size
+    assert run.trajectory["mean_foam_vx"].iloc[1:].mean() == pytest.approx(0.05, rel=0.1)
