@@ -108,8 +108,12 @@ def classify(
     """Run ``model`` at each v0 and say whether the LB migrates (runs in parallel, cached).
 
     With ``seeds`` > 1 each v0 is run with ``foam.seed`` + 0 .. seeds - 1 and the evidence is
-    their vote (:func:`majority`).
+    their vote (:func:`majority`). The vertex model has no random numbers: when the foam does
+    not depend on the seed either (:func:`seed_changes_the_foam`) its runs would all be the
+    same, and one is made.
     """
+    if model == "vertex" and not seed_changes_the_foam(scene):
+        seeds = 1
     base_seed = scene["foam.seed"]
     specs = [
         RunSpec(_at_velocity(scene, v0).with_overrides([f"foam.seed={base_seed + k}"]), model)
@@ -122,6 +126,12 @@ def classify(
     if seeds == 1:
         return evidence
     return [majority(evidence[i * seeds : (i + 1) * seeds]) for i in range(len(velocities))]
+
+
+def seed_changes_the_foam(scene: Scene) -> bool:
+    """Whether ``foam.seed`` changes the built foam: a Voronoi foam, or polydisperse areas (a
+    monodisperse hexagonal foam is the same honeycomb whatever the seed)."""
+    return scene["foam.kind"] != "hexagonal" or scene["foam.polydispersity"] > 0
 
 
 def majority(runs: list[RunEvidence]) -> RunEvidence:

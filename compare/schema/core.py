@@ -158,7 +158,8 @@ COMPARE = {
         doc=(
             "runs per v0 of a threshold search, with foam.seed, foam.seed + 1, ...; the v0 "
             "migrates when more than half of them do (the Potts classification is stochastic "
-            "near threshold; the vertex model is deterministic on a hexagonal foam)"
+            "near threshold; the deterministic vertex model runs once per v0 when the seed "
+            "does not change the foam: a monodisperse hexagonal one)"
         ),
     ),
     "velocity_factors": Key(

@@ -56,3 +56,32 @@ def test_majority_votes_and_takes_the_scatter_of_the_seeds():
     assert vote.stderr == pytest.approx(0.02 / np.sqrt(3))
     assert vote.details["seed_votes"] == [True, False, True]
     assert vote.details["t1_lb_in_window"] == 6
+
+
+class _RecordingOptions(SweepOptions):
+    """Runs nothing: records the specs and answers a fixed summary per run."""
+
+    def run(self, specs):
+        self.specs = list(specs)
+        return [
+            {"v0": s.scene["effects.flow.velocity"], "migrating": True, "lb_relative_velocity": 0.1}
+            for s in specs
+        ]
+
+
+@pytest.mark.parametrize(
+    ("model", "overrides", "runs_per_v0"),
+    [
+        ("vertex", [], 1),  # monodisperse honeycomb, deterministic model: 3 identical runs
+        ("vertex", ["foam.polydispersity=0.1"], 3),  # the seed draws the target areas
+        ("vertex", ["foam.kind='voronoi'"], 3),
+        ("potts", [], 3),  # the seed drives the Metropolis draws
+    ],
+)
+def test_classify_reruns_only_what_the_seed_changes(model, overrides, runs_per_v0):
+    scene = load_scene("quick", overrides)
+    options = _RecordingOptions(workers=1)
+    evidence = experiments.classify(scene, model, [0.1, 0.2], options, seeds=3)
+    assert len(evidence) == 2 and len(options.specs) == 2 * runs_per_v0
+    seeds = {spec.scene["foam.seed"] for spec in options.specs}
+    assert len(seeds) == runs_per_v0
