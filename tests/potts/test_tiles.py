@@ -252,3 +252,23 @@ def test_threads_step_back_to_one_when_a_bubble_reaches_across_the_gap(random_fo
     sweep.run(state, np.random.default_rng(1), 1.0)
     assert not sweep.last_run_in_threads
     assert state.consistency_errors(lattice) == []
+
+
+def test_tiled_threaded_flow_resumes_from_a_checkpoint_bit_for_bit():
+    # The flux feedback, the neighbour tracking and the threads over a checkpoint: the resumed
+    # run on one thread is the uninterrupted run on two.
+    parameters = PottsParameters(
+        temperature=1.0, flow_velocity=0.05, feedback_time=5.0, tile_size=32, threads=2
+    )
+    model = PottsModel(_bricks(), parameters, seed=3)
+    model.run(3)
+    saved = model.checkpoint()
+    first = model.run(4)
+    labels_first = model.state.labels.copy()
+    assert model.sweep.last_run_in_threads
+    one_thread = PottsModel(_bricks(), PottsParameters(**{**vars(parameters), "threads": 1}))
+    one_thread.restore(saved)
+    second = one_thread.run(4)
+    assert np.array_equal(labels_first, one_thread.state.labels)
+    assert [s["driving_force"] for s in first] == [s["driving_force"] for s in second]
+    assert first[-1]["driving_force"] != first[0]["driving_force"]  # the feedback was active
