@@ -83,7 +83,8 @@ POTTS = {
         high=65536,
         units="pixel",
         doc="0: copy targets from the whole lattice (exact); else the side (>= 8) of the tiles "
-        "swept one at a time so that their data stay in cache (2x at 4096^2)",
+        "swept one at a time so that their data stay in cache (2x at 4096^2): many bubbles wide "
+        "(256 for large lattices), since bubbles astride tile edges lag (physics-findings 13)",
     ),
     "tile_visit_mcs": Key(
         "float",
