@@ -158,11 +158,11 @@ class Sweep:
     connectivity : bool
         Apply the local connectivity test (default True).
     sampling : {"boundary", "random"}
-        Target-site sampling (see the module docstring); "random" needs an untiled lattice.
+        Target-site sampling (:mod:`potts.visit`); "random" needs an untiled lattice.
     visit_duration : float
         On a tiled lattice (``lattice.tile_size > 0``), the MCS each tile runs per visit
         [MCS]; > 0. The accuracy knob of tiled sweeps: the smaller, the closer to the untiled
-        chain, and the more often the tiles' data leave the cache (module docstring).
+        chain, and the more often the tiles' data leave the cache (:mod:`potts.tiles`).
     threads : int
         Threads for a tiled lattice: the tiles of a colour run at once (:mod:`potts.tiles`)
         when the tile counts are multiples of 3 and no bubble reaches across two tiles of a
