@@ -29,6 +29,11 @@ MODELS = ("vertex", "potts")
 Progress = Callable[[float, float], None]
 
 
+class RunStoppedError(RuntimeError):
+    """A run that stopped early (a broken vertex network, an ambiguous Potts centroid) before
+    its measurement window held enough samples: nothing to measure, and the reason."""
+
+
 def _version() -> str:
     try:
         return metadata.version("foamflow")
@@ -137,7 +142,16 @@ def run(
     model_run = adapter(timed, network, progress=progress)
     wall = time.perf_counter() - start
     has_flow = scene.has("effects.flow")
-    stats = measure_window(model_run, timed["run.transient"])
+    try:
+        stats = measure_window(model_run, timed["run.transient"])
+    except ValueError as error:
+        if model_run.window_end is None:
+            raise
+        stops = [note for note in model_run.notes if "stopped" in note or "invalid" in note]
+        raise RunStoppedError(
+            f"the {model} run stopped before its measurement window "
+            f"({'; '.join(stops) or model_run.notes[-1]}): {error}"
+        ) from error
     events = model_run.t1_events
     summary: dict[str, Any] = {
         "model": model,

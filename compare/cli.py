@@ -249,6 +249,7 @@ COMMANDS = {
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``foam`` console command; returns the exit status."""
+    from .api import RunStoppedError
     from .scene import SceneError
     from .sweep import SweepConfigError, SweepError
     from .threshold import ThresholdNotBracketedError
@@ -256,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
-    except (ThresholdNotBracketedError, SweepError) as error:
+    except (ThresholdNotBracketedError, SweepError, RunStoppedError) as error:
         # A run that failed is not bad input: status 1, and the finished runs stay cached.
         print(f"foam: error: {error}", file=sys.stderr)
         return 1

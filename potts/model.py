@@ -24,6 +24,7 @@ from .observables import contact_counts
 from .state import PottsState
 from .sweep import DEFAULT_VISIT_DURATION, SAMPLING, Sweep
 from .terms import AreaConstraint, BoundaryEnergy, CentreOfMassDrive, HamiltonianTerm, WallEnergy
+from .tiles import largest_bubble_reach
 
 
 @dataclass(frozen=True)
@@ -122,6 +123,12 @@ class PottsParameters:
             )
 
 
+# Pixels short of half the box at which a bubble's reach from its centroid ends the run, and
+# MCS between two such checks of a driven run that takes no samples.
+CENTROID_MARGIN = 3
+CHECK_EVERY = 10
+
+
 @dataclass
 class NeighbourChange:
     """A neighbour pair gained or lost (the CPM's T1 half-events).
@@ -208,6 +215,12 @@ class PottsModel:
         self.neighbour_changes: list[NeighbourChange] = []
         self._neighbours = self._initial_neighbours()
         self._last_sample: dict[str, Any] | None = None
+        # The run ends, and says why, when a bubble's unwrapped centroid becomes ambiguous.
+        self.invalid_time: float | None = None
+        self.invalid_reason = ""
+        self._tracked = np.ones(self.state.n_bubbles, dtype=np.bool_)
+        if self.wall_label is not None:
+            self._tracked[self.wall_label :] = False  # the wall and the medium span the box
 
     # construction ------------------------------------------------------------------------
     def _check_walls(self) -> tuple[int | None, int | None]:
@@ -339,10 +352,14 @@ class PottsModel:
             not isinstance(sample_every, (int, np.integer)) or sample_every < 1
         ):
             raise ValueError(f"sample_every = {sample_every!r} is not allowed: expected >= 1")
+        # Centroids matter to the samples and to the drive: then they are watched.
+        drive = self.term("drive")
+        watch_every = sample_every or (CHECK_EVERY if drive is not None else None)
+        if watch_every is not None and (self.invalid_time is not None or self._stop_if_ambiguous()):
+            return []
         if self._last_sample is None and sample_every is not None:
             self._last_sample = self.sample()
         samples = []
-        drive = self.term("drive")
         channel = self.channel_flow is not None
         for step in range(1, n_mcs + 1):
             # Sweep to the next whole MCS so that feedback and samples fall on integer times.
@@ -354,12 +371,42 @@ class PottsModel:
                 self.channel_flow.after_sweep(medium_before)
             if drive is not None and self.parameters.flow_velocity is not None and not channel:
                 self._steer(drive)
+            if watch_every is not None and step % watch_every == 0 and self._stop_if_ambiguous():
+                break
             if sample_every is not None and step % sample_every == 0:
                 sample = self.sample()
                 samples.append(sample)
                 if on_sample is not None:
                     on_sample(sample)
         return samples
+
+    def _stop_if_ambiguous(self) -> bool:
+        """End the run (``invalid_time``, ``invalid_reason``) if a bubble reaches within
+        :data:`CENTROID_MARGIN` pixels of half the box from its centroid.
+
+        Each site enters a bubble's unwrapped sums at its image nearest to the centroid
+        (:class:`~potts.state.PottsState`); a site half a box away has two such images, and the
+        centroid, the velocities and the drive would then be silently wrong. The nearest-image
+        reach cannot exceed half the box, so it is caught on the way there: a boundary moves
+        far less than the margin between two samples. Never silently wrong: the samples stop
+        at the last valid one.
+        """
+        state = self.state
+        reach_x, reach_y = largest_bubble_reach(
+            state.labels, state.sum_x, state.sum_y, state.area, self._tracked
+        )
+        ny, nx = state.labels.shape
+        for axis, reach, half in (("x", reach_x, nx / 2), ("y", reach_y, ny / 2)):
+            if reach >= half - CENTROID_MARGIN:
+                self.invalid_time = state.time
+                self.invalid_reason = (
+                    f"a bubble reaches {reach:.1f} pixels along {axis} from its centroid, within "
+                    f"{CENTROID_MARGIN} of half the box ({half:g}): its unwrapped centroid would "
+                    "be ambiguous (a larger box, or the connectivity constraint if bubbles "
+                    "fragment)"
+                )
+                return True
+        return False
 
     def _mean_small_x(self) -> float:
         if self.channel_flow is not None:
@@ -551,6 +598,7 @@ class PottsModel:
             "neighbour_changes": list(self.neighbour_changes),
             "last_sample": dict(self._last_sample) if self._last_sample else None,
             "target_area": self.target_area.copy(),
+            "invalid": (self.invalid_time, self.invalid_reason),
         }
 
     def restore(self, checkpoint: dict[str, Any]) -> None:
@@ -564,6 +612,7 @@ class PottsModel:
         self._neighbours = set(checkpoint["neighbours"])
         self.neighbour_changes = list(checkpoint["neighbour_changes"])
         self._last_sample = checkpoint["last_sample"]
+        self.invalid_time, self.invalid_reason = checkpoint.get("invalid", (None, ""))
         if "target_area" in checkpoint:
             self.target_area[:] = checkpoint["target_area"]
             if drive is not None and self.wall_label is not None:

@@ -309,8 +309,11 @@ class Sweep:
             and self._colour_gap > 0
         ):
             return False
-        reach = largest_bubble_reach(state.labels, state.sum_x, state.sum_y, state.area)
-        return threads_are_safe(self._colour_gap, reach, duration)
+        every_label = np.ones(state.n_bubbles, dtype=np.bool_)
+        reach = largest_bubble_reach(
+            state.labels, state.sum_x, state.sum_y, state.area, every_label
+        )
+        return threads_are_safe(self._colour_gap, max(reach), duration)
 
     def total_energy(self, state: PottsState) -> float:
         """Sum of the active terms' NumPy reference energies [J]."""

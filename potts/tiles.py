@@ -230,9 +230,14 @@ def tiled_sweep(
 
 
 @njit(cache=True, parallel=True)
-def largest_bubble_reach(labels, sum_x, sum_y, area):
-    """Largest distance along x or y from a site to its bubble's centroid (nearest image)
-    [pixel]: a bubble spans at most twice this in each direction."""
+def largest_bubble_reach(labels, sum_x, sum_y, area, counted):
+    """Largest distance along x and along y from a site to its bubble's centroid (nearest
+    image) over the bubbles with ``counted[label]`` [pixel]: ``(reach_x, reach_y)``.
+
+    A bubble spans at most twice its reach in each direction. The nearest-image distance never
+    exceeds half the box: a reach close to it means the bubble's unwrapped centroid is about to
+    become ambiguous (``PottsModel`` stops the run there).
+    """
     ny, nx = labels.shape
     centre_x = np.zeros(area.size)
     centre_y = np.zeros(area.size)
@@ -240,18 +245,20 @@ def largest_bubble_reach(labels, sum_x, sum_y, area):
         if area[bubble] > 0:
             centre_x[bubble] = sum_x[bubble] / area[bubble]
             centre_y[bubble] = sum_y[bubble] / area[bubble]
-    row_reach = np.zeros(ny)
+    row_reach = np.zeros((ny, 2))
     for y in prange(ny):
-        reach = 0.0
+        reach_x = 0.0
+        reach_y = 0.0
         for x in range(nx):
             bubble = labels[y, x]
-            dx = x - centre_x[bubble]
-            dy = y - centre_y[bubble]
-            dx -= nx * math.floor(dx / nx + 0.5)
-            dy -= ny * math.floor(dy / ny + 0.5)
-            reach = max(reach, abs(dx), abs(dy))
-        row_reach[y] = reach
-    return row_reach.max()
+            if counted[bubble]:
+                dx = x - centre_x[bubble]
+                dy = y - centre_y[bubble]
+                reach_x = max(reach_x, abs(dx - nx * math.floor(dx / nx + 0.5)))
+                reach_y = max(reach_y, abs(dy - ny * math.floor(dy / ny + 0.5)))
+        row_reach[y, 0] = reach_x
+        row_reach[y, 1] = reach_y
+    return row_reach[:, 0].max(), row_reach[:, 1].max()
 
 
 def tiled_sweep_in_threads(threads: int, arguments: tuple) -> tuple[float, int, int]:

@@ -221,6 +221,15 @@ def run_potts(
     window_end = None
     if channel:
         window_end = _channel_summary(model, samples, start_time, extra, notes)
+    extra["lattice_invalid_at"] = None
+    if model.invalid_time is not None:
+        # Never silently wrong: the run stopped at its last valid sample and says why.
+        extra["lattice_invalid_at"] = float(model.invalid_time - start_time)
+        last = float(samples[-1]["time"] - start_time)
+        window_end = last if window_end is None else min(window_end, last)
+        notes.append(
+            f"the run stopped at t = {extra['lattice_invalid_at']:.0f} MCS: {model.invalid_reason}"
+        )
     extra.update(
         temperature=scene["potts.temperature"],
         neighbour_order=scene["potts.neighbour_order"],
@@ -236,7 +245,7 @@ def run_potts(
         flow_velocity=scene["effects.flow.velocity"] if has_flow else 0.0,
         units={"length": "pixel", "time": "MCS", "velocity": "pixel/MCS", "pressure": "J/pixel"},
         length_scale=float(np.sqrt(pixels)),
-        steps=duration,
+        steps=round(model.state.time - start_time),
         window_end=window_end,
         notes=notes,
         summary_extra=extra,

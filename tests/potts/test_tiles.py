@@ -193,16 +193,20 @@ def test_largest_bubble_reach_equals_its_numpy_reference_across_the_edges():
     labels[:, :5] = 1
     labels[10:14, 20:50] = 2  # a 4 x 30 bar
     state = PottsState.from_labels(labels, Lattice(40, 60, 4))
-    reach = largest_bubble_reach(state.labels, state.sum_x, state.sum_y, state.area)
+    counted = np.ones(3, dtype=bool)
+    reach = largest_bubble_reach(state.labels, state.sum_x, state.sum_y, state.area, counted)
     centroids = state.centroids()
     yy, xx = np.mgrid[0:40, 0:60]
     dx = xx - centroids[labels, 0]
     dy = yy - centroids[labels, 1]
     dx -= 60 * np.floor(dx / 60 + 0.5)
     dy -= 40 * np.floor(dy / 40 + 0.5)
-    assert reach == np.max(np.maximum(np.abs(dx), np.abs(dy)))
-    # Bubble 1 reaches 19.5 rows; read without the wrap it would reach 29.5 columns.
-    assert 19.5 <= reach < 29
+    assert reach == (np.abs(dx).max(), np.abs(dy).max())
+    # Bubble 1 alone: 4.5 columns (29.5 read without the wrap) and 19.5 rows.
+    only_one = largest_bubble_reach(
+        state.labels, state.sum_x, state.sum_y, state.area, np.array([False, True, False])
+    )
+    assert only_one == (4.5, 19.5)
     assert threads_are_safe(gap=100.0, reach=14.5, duration=1.0)
     assert not threads_are_safe(gap=40.0, reach=14.5, duration=1.0)
 
