@@ -63,6 +63,8 @@ def plain_python(function: Callable) -> Callable:
     )
 
 
+# MCS between two measures of the bubbles' reach that decide whether threads are safe.
+REACH_MCS = 4.0
 # Padded lattices above this many sites get the label-row hints: below, the labels stay in the
 # core's cache and the hints cost more (2 ns per attempt at 256^2) than they save.
 PREFETCH_ROWS_ABOVE = 1 << 17
@@ -229,6 +231,7 @@ class Sweep:
             raise ValueError(f"threads = {threads!r} is not allowed: expected an int >= 1")
         self.threads = int(threads)
         self.last_run_in_threads = False
+        self._reach: tuple[float, float, PottsState | None] = (0.0, 0.0, None)
         height, width = lattice.tile_shape
         self._colour_gap = min(
             colour_gap(np.diff(np.append(np.arange(0, lattice.ny, height), lattice.ny))),
@@ -309,11 +312,19 @@ class Sweep:
             and self._colour_gap > 0
         ):
             return False
-        every_label = np.ones(state.n_bubbles, dtype=np.bool_)
-        reach = largest_bubble_reach(
-            state.labels, state.sum_x, state.sum_y, state.area, every_label
-        )
-        return threads_are_safe(self._colour_gap, max(reach), duration)
+        # The reach is measured again every REACH_MCS at most (an O(N) pass); the margin of
+        # threads_are_safe covers the time since it was.
+        measured_at, reach, of_state = self._reach
+        if of_state is not state or not 0 <= state.time - measured_at < REACH_MCS:
+            every_label = np.ones(state.n_bubbles, dtype=np.bool_)
+            reach = max(
+                largest_bubble_reach(
+                    state.labels, state.sum_x, state.sum_y, state.area, every_label
+                )
+            )
+            measured_at = state.time
+            self._reach = (measured_at, reach, state)
+        return threads_are_safe(self._colour_gap, reach, state.time - measured_at + duration)
 
     def total_energy(self, state: PottsState) -> float:
         """Sum of the active terms' NumPy reference energies [J]."""

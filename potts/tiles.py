@@ -20,7 +20,7 @@ import math
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .draws import stream_uniform
 from .lattice import HALO
@@ -229,7 +229,7 @@ def tiled_sweep(
     return time, attempts, accepted
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def largest_bubble_reach(labels, sum_x, sum_y, area, counted):
     """Largest distance along x and along y from a site to its bubble's centroid (nearest
     image) over the bubbles with ``counted[label]`` [pixel]: ``(reach_x, reach_y)``.
@@ -245,10 +245,11 @@ def largest_bubble_reach(labels, sum_x, sum_y, area, counted):
         if area[bubble] > 0:
             centre_x[bubble] = sum_x[bubble] / area[bubble]
             centre_y[bubble] = sum_y[bubble] / area[bubble]
-    row_reach = np.zeros((ny, 2))
-    for y in prange(ny):
-        reach_x = 0.0
-        reach_y = 0.0
+    # One thread on purpose: numba's parallel workers keep spinning after a parallel loop and
+    # doubled the CPU time of every sampled run (the model calls this at each sample).
+    reach_x = 0.0
+    reach_y = 0.0
+    for y in range(ny):
         for x in range(nx):
             bubble = labels[y, x]
             if counted[bubble]:
@@ -256,9 +257,7 @@ def largest_bubble_reach(labels, sum_x, sum_y, area, counted):
                 dy = y - centre_y[bubble]
                 reach_x = max(reach_x, abs(dx - nx * math.floor(dx / nx + 0.5)))
                 reach_y = max(reach_y, abs(dy - ny * math.floor(dy / ny + 0.5)))
-        row_reach[y, 0] = reach_x
-        row_reach[y, 1] = reach_y
-    return row_reach[:, 0].max(), row_reach[:, 1].max()
+    return reach_x, reach_y
 
 
 def tiled_sweep_in_threads(threads: int, arguments: tuple) -> tuple[float, int, int]:
@@ -323,13 +322,14 @@ def colour_gap(tile_sizes: np.ndarray) -> float:
 
 
 def threads_are_safe(gap: float, reach: float, duration: float) -> bool:
-    """Whether the tiles of a colour stay independent for ``duration`` MCS.
+    """Whether the tiles of a colour stay independent for ``duration`` MCS after ``reach`` was
+    measured.
 
     A copy writes the caches of the bubbles within the stencil's reach (HALO) of its site. Two
     tiles ``gap`` pixels apart therefore share no bubble if every bubble spans less than
     ``gap - 2 HALO``; a bubble spans at most twice its ``reach`` (:func:`largest_bubble_reach`),
-    which may grow during the call: by a margin of 4 + 4 pixels per MCS, far above what a
-    boundary moves (a fraction of a pixel per MCS in a flowing foam).
+    which may grow meanwhile: by a margin of 4 + 4 pixels per MCS, far above what a boundary
+    moves (a fraction of a pixel per MCS in a flowing foam).
     """
     margin = 4.0 + 4.0 * duration
     return 2.0 * (reach + margin) < gap - 2 * HALO
