@@ -190,9 +190,8 @@ def tiled_sweep(
     are two tiles apart, so a copy in one (which changes the boundary set of its own tile and
     of the tiles around it) never touches what a copy in the other touches, as long as no
     bubble reaches across both: the tiles of a colour are then independent and the order of
-    their visits does not
-    matter (:func:`threads_are_safe`). Should ``max_attempts`` stop a round (one thread only),
-    the time adds the part of it done, counted in tile visits.
+    their visits does not matter (:func:`threads_are_safe`). Should ``max_attempts`` stop a
+    round (one thread only), the time adds the part of it done, counted in tile visits.
     """
     n_tiles = arrays[9].size
     tiles_y, tiles_x = tiling[3], tiling[4]

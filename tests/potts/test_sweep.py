@@ -213,8 +213,9 @@ def test_checkpoint_resumes_bit_identically(random_foam):
     assert first[-1]["driving_force"] != first[0]["driving_force"]  # the feedback was active
 
 
-def test_saved_state_resumes_bit_identically(random_foam, tmp_path):
-    lattice = Lattice(*random_foam.shape, 4)
+@pytest.mark.parametrize("tile_size", [0, 16])
+def test_saved_state_resumes_bit_identically(random_foam, tmp_path, tile_size):
+    lattice = Lattice(*random_foam.shape, 4, tile_size)
     state = PottsState.from_labels(random_foam, lattice)
     sweep = Sweep(lattice, _all_terms(lattice, state), 1.5)
     rng = np.random.default_rng(21)
@@ -227,6 +228,7 @@ def test_saved_state_resumes_bit_identically(random_foam, tmp_path):
     resumed.bit_generator.state = loaded.rng_state
     sweep.run(loaded, resumed, 5.0)
     assert np.array_equal(loaded.labels, state.labels) and loaded.time == state.time
+    assert np.array_equal(loaded.boundary_sites, state.boundary_sites)
     assert loaded.consistency_errors(lattice) == []
 
 

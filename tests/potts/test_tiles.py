@@ -90,24 +90,13 @@ def test_long_tiled_driven_run_conserves_area_and_keeps_every_cache(random_foam)
     assert np.mean(state.sum_x / state.area - start.sum_x / start.area) > 5.0
 
 
-def test_tiled_state_resumes_bit_identically_from_a_file(random_foam, tmp_path):
-    lattice = Lattice(*random_foam.shape, 4, 16)
-    state = PottsState.from_labels(random_foam, lattice)
-    sweep = Sweep(lattice, _all_terms(lattice, state), 1.5)
-    rng = np.random.default_rng(2)
-    sweep.run(state, rng, 3.0)
-    state.rng_state = rng.bit_generator.state
-    state.save(tmp_path / "tiled.npz")
-    sweep.run(state, rng, 3.0)
-    loaded = PottsState.load(tmp_path / "tiled.npz")
-    resumed = np.random.default_rng()
-    resumed.bit_generator.state = loaded.rng_state
-    sweep.run(loaded, resumed, 3.0)
-    assert np.array_equal(loaded.labels, state.labels) and loaded.time == state.time
-    assert np.array_equal(loaded.boundary_sites, state.boundary_sites)
-    # A state cut into other tiles is refused, not silently misread.
+def test_a_state_cut_into_other_tiles_is_refused(random_foam):
+    # Saving and resuming tiled states: tests/potts/test_sweep.py (parametrized on tile_size).
+    tiled = PottsState.from_labels(random_foam, Lattice(*random_foam.shape, 4, 16))
+    untiled = Lattice(*random_foam.shape, 4)
+    sweep = Sweep(untiled, _all_terms(untiled, tiled), 1.5)
     with pytest.raises(ValueError, match="tile"):
-        Sweep(Lattice(*random_foam.shape, 4), sweep.terms, 1.5).run(loaded, resumed, 1.0)
+        sweep.run(tiled, np.random.default_rng(2), 1.0)
 
 
 def _mean_velocity(labels, tile_size, visit_duration, seeds):
