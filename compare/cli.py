@@ -7,6 +7,7 @@ line naming the field and what is allowed, exits with status 2 and leaves no out
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -169,12 +170,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
         comparison = compare_models(scene, _sweep_options(args))
         write_report(comparison, work)
     for model, result in comparison.models.items():
-        lo, hi = result.threshold.bracket
         print(
-            f"{model}: v_threshold = {result.threshold.v_threshold:.4g} "
-            f"{result.units.get('velocity', '')} (bracket {lo:.4g} .. {hi:.4g}), "
-            f"{result.n_runs} runs"
+            f"{model}: {threshold_sentence(result.threshold, result.units)}, {result.n_runs} runs"
         )
+        if not result.threshold.measured:
+            print(
+                f"warning: {model}: no threshold measured ({result.threshold.reason}); "
+                "the report shows its runs",
+                file=sys.stderr,
+            )
     print(f"report in {out}/index.html ({comparison.wall_seconds:.0f} s)")
     return 0
 
@@ -198,13 +202,28 @@ def cmd_threshold(args: argparse.Namespace) -> int:
             "scene": scene.to_dict(),
         }
         write_json(work / "threshold.json", data)
-    lo, hi = result.bracket
-    print(
-        f"{args.model} on {name}: v_threshold = {result.v_threshold:.4g} "
-        f"(bracket {lo:.4g} .. {hi:.4g}, +-{100 * result.relative_uncertainty:.0f} %), "
-        f"{len(result.runs)} runs; {out}/threshold.json"
-    )
+    print(f"{args.model} on {name}: {threshold_sentence(result)}; {out}/threshold.json")
     return 0
+
+
+def threshold_sentence(result, units: dict | None = None) -> str:
+    """One line: v_th with its 95 % interval and width, or why it was not measured."""
+    unit = (units or {}).get("velocity", "")
+    unit = f" {unit}" if unit else ""
+    runs = f"{len(result.runs)} threshold runs"
+    if not result.measured:
+        return f"threshold not measured: {result.reason} ({runs})"
+    lo, hi = result.interval
+    fit = result.fit
+    width = (
+        f"a step (width factor <= {math.exp(2 * fit.log_width_upper):.3g})"
+        if fit.separated
+        else f"width factor {fit.width_ratio:.3g} from p = 0.16 to 0.84"
+    )
+    return (
+        f"v_threshold = {result.v_threshold:.4g}{unit}, 95 % interval {lo:.4g} .. {hi:.4g} "
+        f"(+-{100 * result.relative_uncertainty:.2g} %), {width}, {runs}"
+    )
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

@@ -25,7 +25,8 @@ from .fitting import (
 )
 from .scene import Scene
 from .sweep import RunSpec, run_many
-from .threshold import RunEvidence, ThresholdNotBracketedError, ThresholdResult, find_threshold
+from .threshold import RunEvidence
+from .threshold_search import MeasuredThreshold, is_valid, measure_threshold
 
 __all__ = [
     "SweepOptions",
@@ -90,8 +91,14 @@ def _evidence(summary: dict[str, Any]) -> RunEvidence:
         lb_relative_velocity=float(summary["lb_relative_velocity"]),
         stderr=math.nan if stderr is None else float(stderr),
         details={
+            "seed": summary.get("seed"),
+            "verdict": summary.get("verdict", ""),
+            "invalid_reason": summary.get("invalid_reason", ""),
             "t1_lb_in_window": summary.get("t1_lb_in_window"),
             "lb_relative_displacement": summary.get("lb_relative_displacement"),
+            "lb_elongation": summary.get("lb_elongation"),
+            "lb_across_flow": summary.get("lb_across_flow"),
+            "window_cut_short": summary.get("window_cut_short"),
             "wall_seconds": summary.get("wall_seconds"),
             "scene_hash": summary.get("scene_hash"),
         },
@@ -100,6 +107,23 @@ def _evidence(summary: dict[str, Any]) -> RunEvidence:
 
 def _seconds(runs: tuple[RunEvidence, ...] | list[RunEvidence]) -> float:
     return sum(float(r.details.get("wall_seconds") or 0.0) for r in runs)
+
+
+def ensemble_scenes(scene: Scene, model: str, velocities: list[float]) -> list[Scene]:
+    """One scene per requested v0; a v0 listed k times gets seeds foam.seed + 0 .. k - 1.
+
+    The same seeds at every v0 (common random numbers): the vertex ensemble is the same set of
+    foams at each velocity, so p(v0) is read on one ensemble.
+    """
+    base_seed = scene["foam.seed"]
+    seen: dict[float, int] = {}
+    scenes = []
+    for v0 in velocities:
+        k = seen.get(float(v0), 0)
+        seen[float(v0)] = k + 1
+        sized = _at_velocity(scene, v0)
+        scenes.append(sized.with_overrides([f"foam.seed={base_seed + k}"]) if k else sized)
+    return scenes
 
 
 def classify(
@@ -114,24 +138,30 @@ def classify(
     """
     if model == "vertex" and not seed_changes_the_foam(scene):
         seeds = 1
-    base_seed = scene["foam.seed"]
-    specs = [
-        RunSpec(_at_velocity(scene, v0).with_overrides([f"foam.seed={base_seed + k}"]), model)
-        if seeds > 1
-        else RunSpec(_at_velocity(scene, v0), model)
-        for v0 in velocities
-        for k in range(seeds)
-    ]
+    repeated = [v0 for v0 in velocities for _ in range(seeds)]
+    specs = [RunSpec(s, model) for s in ensemble_scenes(scene, model, repeated)]
     evidence = [_evidence(summary) for summary in options.run(specs)]
     if seeds == 1:
         return evidence
     return [majority(evidence[i * seeds : (i + 1) * seeds]) for i in range(len(velocities))]
 
 
+def classify_each(
+    scene: Scene, model: str, velocities: list[float], options: SweepOptions
+) -> list[RunEvidence]:
+    """One piece of evidence per entry of ``velocities`` (repeats are ensemble members)."""
+    specs = [RunSpec(s, model) for s in ensemble_scenes(scene, model, velocities)]
+    return [_evidence(summary) for summary in options.run(specs)]
+
+
 def seed_changes_the_foam(scene: Scene) -> bool:
-    """Whether ``foam.seed`` changes the built foam: a Voronoi foam, or polydisperse areas (a
-    monodisperse hexagonal foam is the same honeycomb whatever the seed)."""
-    return scene["foam.kind"] != "hexagonal" or scene["foam.polydispersity"] > 0
+    """Whether ``foam.seed`` changes the built foam: a Voronoi foam, polydisperse areas or a
+    vertex jitter (a monodisperse hexagonal foam is the same honeycomb whatever the seed)."""
+    return (
+        scene["foam.kind"] != "hexagonal"
+        or scene["foam.polydispersity"] > 0
+        or scene["foam.jitter"] > 0
+    )
 
 
 def majority(runs: list[RunEvidence]) -> RunEvidence:
@@ -140,48 +170,85 @@ def majority(runs: list[RunEvidence]) -> RunEvidence:
     Migrating when more than half of the runs migrate; the LB relative velocity is their mean,
     its standard error the scatter of the runs, ``std / sqrt(n)``: the seeds of a Potts run
     scatter more than each run's own block error says (quick scene, v0 = 0.27: seeds 1-3 mean
-    0.276 v0, seeds 4-5 0.11 v0, each within-run error ~0.01 v0). The details keep each run's
-    verdict and the summed T1 count and CPU time.
+    0.276 v0, seeds 4-5 0.11 v0, each within-run error ~0.01 v0). Invalid runs are left out.
+    The details keep each run's verdict and the summed T1 count and CPU time.
     """
-    count = len(runs)
-    velocities = np.array([run.lb_relative_velocity for run in runs])
+    valid = [run for run in runs if is_valid(run)] or runs
+    count = len(valid)
+    velocities = np.array([run.lb_relative_velocity for run in valid])
     return RunEvidence(
         v0=runs[0].v0,
-        migrating=sum(run.migrating for run in runs) * 2 > count,
+        migrating=sum(run.migrating for run in valid) * 2 > count,
         lb_relative_velocity=float(np.mean(velocities)),
-        stderr=float(np.std(velocities, ddof=1) / np.sqrt(count)),
+        stderr=float(np.std(velocities, ddof=1) / np.sqrt(count)) if count > 1 else math.nan,
         details={
-            "t1_lb_in_window": int(sum(run.details.get("t1_lb_in_window") or 0 for run in runs)),
+            "t1_lb_in_window": int(sum(run.details.get("t1_lb_in_window") or 0 for run in valid)),
             "lb_relative_displacement": float(
-                np.mean([run.details.get("lb_relative_displacement") or 0.0 for run in runs])
+                np.mean([run.details.get("lb_relative_displacement") or 0.0 for run in valid])
             ),
             "wall_seconds": float(sum(run.details.get("wall_seconds") or 0.0 for run in runs)),
-            "seed_votes": [bool(run.migrating) for run in runs],
+            "seed_votes": [bool(run.migrating) for run in valid],
+            "invalid_runs": len(runs) - len(valid) if valid is not runs else len(runs),
             "scene_hash": runs[0].details.get("scene_hash"),
         },
     )
 
 
-def model_threshold(scene: Scene, model: str, options: SweepOptions) -> ThresholdResult:
-    """Bracket then bisect the migration threshold of ``model`` on ``scene``.
+# The reference points the first bracket is scaled from (docs/physics-findings.md, item 15):
+# vertex, the 24 x 14 paper foam (gamma = 0.025 N/m, lambda = 10, h = 1 mm, bubbles of 1e-5 m^2,
+# LB of 20 areas, D/d = 2.71) migrates from about 0.03 m/s; Potts, the same foam at 100 pixels
+# per bubble, T = 1, order 4, from about 0.011 pixel/MCS.
+VERTEX_REFERENCE = {"v_th": 0.03, "size_ratio": 2.711, "tension": 0.025, "prefactor": 10.0}
+POTTS_REFERENCE = {"v_th": 0.011, "size_ratio": 2.711}
 
-    The first guesses are ``compare.<model>_bracket``; precision and budget are
-    ``compare.relative_precision`` and ``compare.max_runs`` (counted in velocities; each is run
-    ``compare.seeds_per_velocity`` times). Each round runs as many velocities as there are
-    workers.
+
+def first_bracket(scene: Scene, model: str) -> tuple[float, float]:
+    """The first two velocities of a threshold search: eq vth scaled to the scene, x 1/2 and 2.
+
+    With ``compare.first_bracket = "scene"`` it is ``compare.<model>_bracket`` as given.
+    Otherwise the threshold of a reference foam is scaled by eq vth, Ca_th ~ (h d / D^2)^(1/alpha)
+    at fixed h and d, i.e. v_th ~ (D/d)^(-2/alpha): alpha is the friction exponent for the
+    vertex model (whose velocity also scales as gamma and as lambda^(-1/alpha) at fixed force),
+    1 for the Potts model (its dissipation is linear in velocity).
     """
-    low, high = scene[f"compare.{model}_bracket"]
+    if scene["compare.first_bracket"] == "scene":
+        low, high = scene[f"compare.{model}_bracket"]
+        return float(low), float(high)
+    ratio = size_ratio(scene) if scene.has("large_bubble") else VERTEX_REFERENCE["size_ratio"]
+    if model == "vertex":
+        alpha = scene["effects.friction.exponent"] if scene.has("effects.friction") else 1.0
+        ref = VERTEX_REFERENCE
+        guess = ref["v_th"] * (ratio / ref["size_ratio"]) ** (-2.0 / alpha)
+        if scene.has("effects.tension"):
+            guess *= scene["effects.tension.surface_tension"] / ref["tension"]
+        if scene.has("effects.friction"):
+            guess *= (scene["effects.friction.prefactor"] / ref["prefactor"]) ** (-1.0 / alpha)
+    else:
+        guess = POTTS_REFERENCE["v_th"] * (ratio / POTTS_REFERENCE["size_ratio"]) ** -2.0
+    return guess / 2.0, guess * 2.0
+
+
+def model_threshold(scene: Scene, model: str, options: SweepOptions) -> MeasuredThreshold:
+    """Measure the migration threshold of ``model`` on ``scene`` (:mod:`compare.threshold_search`).
+
+    The search starts from :func:`first_bracket`; its target is ``compare.relative_precision``
+    (relative half-width of the 95 % interval), its budget ``compare.max_runs`` runs; each
+    velocity is run ``compare.seeds_per_velocity`` times (the ensemble). A vertex scene whose
+    foam does not depend on the seed (no ``foam.jitter``, a monodisperse honeycomb) has no
+    ensemble: each velocity is run once and the threshold comes from a step in p(v0).
+    """
+    replicas = scene["compare.seeds_per_velocity"]
+    if model == "vertex" and not seed_changes_the_foam(scene):
+        replicas = 1
     workers = options.workers or 2
-    return find_threshold(
-        None,
-        low,
-        high,
-        scene["compare.relative_precision"],
-        max_runs=scene["compare.max_runs"],
-        classify_many=lambda velocities: classify(
-            scene, model, list(velocities), options, scene["compare.seeds_per_velocity"]
-        ),
-        batch_size=max(1, min(workers, 4)),
+    return measure_threshold(
+        lambda velocities: classify_each(scene, model, list(velocities), options),
+        first_bracket(scene, model),
+        precision=scene["compare.relative_precision"],
+        max_runs=max(scene["compare.max_runs"], 2 * replicas),
+        replicas=replicas,
+        batch_levels=max(1, min(4, -(-workers // replicas))),
+        seed=scene["foam.seed"],
     )
 
 
@@ -212,51 +279,69 @@ def velocity_curve(
     )
 
 
+# No size exponent from fewer thresholds or a narrower span in D/d: through two or three nearby
+# sizes a fitted exponent is noise with error bars (issue 9, item 5).
+MIN_SIZES_FOR_EXPONENT = 4
+MIN_SIZE_SPAN_FOR_EXPONENT = 3.0
+
+
 def size_scan(
     scene: Scene, model: str, area_ratios: list[float], options: SweepOptions
-) -> tuple[pd.DataFrame, PowerLawFit | None]:
-    """Threshold for several LB sizes, and the fitted exponent of v_th against D/d."""
+) -> tuple[pd.DataFrame, PowerLawFit | None, str]:
+    """Threshold for several LB sizes, and the fitted exponent of v_th against D/d.
+
+    Returns
+    -------
+    table : DataFrame
+        One row per LB size: ``area_ratio``, ``size_ratio``, ``v_threshold`` (NaN when not
+        measured), ``interval_low``/``interval_high`` (95 %), ``log_sigma``, ``runs``,
+        ``cpu_seconds``, ``note`` (why a threshold is missing).
+    fit : PowerLawFit or None
+        The exponent, only from at least ``MIN_SIZES_FOR_EXPONENT`` measured thresholds
+        spanning at least ``MIN_SIZE_SPAN_FOR_EXPONENT`` in D/d.
+    reason : str
+        Why there is no exponent (empty when there is one).
+    """
     rows = []
     for ratio in area_ratios:
         sized = scene.with_overrides([f"large_bubble.area_ratio={float(ratio)!r}"])
-        try:
-            result = model_threshold(sized, model, options)
-        except ThresholdNotBracketedError as error:
-            # One LB size without a bracket (a small LB may never migrate in the range tried)
-            # must not lose the others: it is a row without a threshold, and the reason.
-            rows.append(
-                {
-                    "area_ratio": ratio,
-                    "size_ratio": size_ratio(scene, ratio),
-                    "v_threshold": math.nan,
-                    "bracket_low": math.nan,
-                    "bracket_high": math.nan,
-                    "log_sigma": math.nan,
-                    "runs": len(error.runs),
-                    "cpu_seconds": _seconds(error.runs),
-                    "note": str(error),
-                }
-            )
-            continue
+        result = model_threshold(sized, model, options)
         rows.append(
             {
                 "area_ratio": ratio,
                 "size_ratio": size_ratio(scene, ratio),
                 "v_threshold": result.v_threshold,
-                "bracket_low": result.bracket[0],
-                "bracket_high": result.bracket[1],
+                "interval_low": result.interval[0] if result.measured else math.nan,
+                "interval_high": result.interval[1] if result.measured else math.nan,
                 "log_sigma": result.log_sigma,
                 "runs": len(result.runs),
                 "cpu_seconds": _seconds(result.runs),
-                "note": "" if result.monotone else "non-monotone classification",
+                "note": result.reason,
             }
         )
     table = pd.DataFrame(rows)
-    fit = None
-    found = table[np.isfinite(table["v_threshold"])]
-    if len(found) >= 2:
-        fit = fit_power_law(found["size_ratio"], found["v_threshold"], found["log_sigma"])
-    return table, fit
+    found = table[np.isfinite(table["v_threshold"].to_numpy(float))]
+    span = float(found["size_ratio"].max() / found["size_ratio"].min()) if len(found) else math.nan
+    if len(found) < MIN_SIZES_FOR_EXPONENT:
+        return (
+            table,
+            None,
+            (
+                f"{len(found)} LB size(s) with a measured threshold; an exponent needs at least "
+                f"{MIN_SIZES_FOR_EXPONENT}"
+            ),
+        )
+    if span < MIN_SIZE_SPAN_FOR_EXPONENT:
+        return (
+            table,
+            None,
+            (
+                f"the measured sizes span {span:.2f}x in D/d; an exponent needs at least "
+                f"{MIN_SIZE_SPAN_FOR_EXPONENT:g}x"
+            ),
+        )
+    fit = fit_power_law(found["size_ratio"], found["v_threshold"], found["log_sigma"])
+    return table, fit, ""
 
 
 @dataclass
@@ -267,17 +352,24 @@ class ModelComparison:
     ----------
     model : str
     units : dict
-    threshold : ThresholdResult
-        Bracketed threshold on the scene's LB.
+    threshold : MeasuredThreshold
+        The measured threshold on the scene's LB (p(v0) = 1/2 with its 95 % interval).
     curve : DataFrame
         Velocity curve above threshold, with reduced columns ``x`` = v_th/v0, ``y`` =
-        (v_LB - v0)/(v0 D/d) and ``y_err``.
+        (v_LB - v0)/(v0 D/d) and ``y_err``; ``x`` uses the measured threshold, or the velocity
+        the curve is anchored to when none was measured (``curve_anchor``).
+    curve_anchor : float
+        The velocity the curve's factors multiply [velocity]; NaN when no run migrated.
     fit_approx, fit_exact : VelocityLawFit or None
         Fits of the curve to eq anal_approx and eq anal_exact (exact for the vertex model).
+    fit_notes : dict
+        Per law, why no fit is reported (empty string when it is).
     sizes : DataFrame
         Threshold against LB size.
     size_fit : PowerLawFit or None
         Exponent of v_th against D/d.
+    size_note : str
+        Why there is no exponent (empty when there is one).
     example : object
         A :class:`compare.api.RunResult` of one migrating run (figures of the trajectory).
     n_runs : int
@@ -290,7 +382,7 @@ class ModelComparison:
 
     model: str
     units: dict[str, str]
-    threshold: ThresholdResult
+    threshold: MeasuredThreshold
     curve: pd.DataFrame
     fit_approx: VelocityLawFit | None
     fit_exact: VelocityLawFit | None
@@ -300,6 +392,9 @@ class ModelComparison:
     n_runs: int
     cpu_seconds: float
     wall_seconds: float = 0.0
+    curve_anchor: float = math.nan
+    fit_notes: dict[str, str] = field(default_factory=dict)
+    size_note: str = ""
 
     def threshold_json(self) -> dict[str, Any]:
         """The content of ``threshold.json``."""
@@ -307,6 +402,7 @@ class ModelComparison:
         out["fitted"] = {
             "anal_approx": self.fit_approx.to_dict() if self.fit_approx else None,
             "anal_exact": self.fit_exact.to_dict() if self.fit_exact else None,
+            "notes": dict(self.fit_notes),
         }
         return out
 
@@ -321,47 +417,99 @@ class Comparison:
     wall_seconds: float = 0.0
 
 
-def _fit(curve: pd.DataFrame, ratio: float, exact: bool) -> VelocityLawFit | None:
+# A fit of two parameters needs at least two more points than parameters.
+MIN_POINTS_FOR_LAW_FIT = 4
+
+
+def _fit(curve: pd.DataFrame, ratio: float, exact: bool) -> tuple[VelocityLawFit | None, str]:
+    """Fit one velocity law to the migrating points, or say why not."""
     above = curve[curve["migrating"] & (curve["lb_relative_velocity"] > 0)]
-    if len(above) < 3:
-        return None
+    if len(above) < MIN_POINTS_FOR_LAW_FIT:
+        return None, (
+            f"{len(above)} migrating points with a positive relative velocity; a fit of v_th "
+            f"and the prefactor needs at least {MIN_POINTS_FOR_LAW_FIT}"
+        )
     stderr = np.maximum(above["stderr"].fillna(0).to_numpy(), 0.05 * above["lb_relative_velocity"])
-    fit = fit_velocity_law_exact if exact else fit_velocity_law_approx
+    law = fit_velocity_law_exact if exact else fit_velocity_law_approx
     try:
-        return fit(above["v0"], above["lb_relative_velocity"], stderr, ratio)
-    except (ValueError, RuntimeError):
-        return None
+        fit = law(above["v0"], above["lb_relative_velocity"], stderr, ratio)
+    except (ValueError, RuntimeError) as error:
+        return None, f"the fit failed: {error}"
+    v0 = np.sort(above["v0"].to_numpy(float))
+    spacing = float(np.min(np.diff(v0))) if v0.size > 1 else math.inf
+    on_a_point = float(np.min(np.abs(v0 - fit.v_threshold)))
+    if on_a_point < 0.5 * spacing and fit.v_threshold_stderr < spacing:
+        # The law's v_th sits on a data point with an error smaller than the points' spacing:
+        # the fit is pinned there by the law's singular onset, not measured (issue 9, item 5).
+        return None, (
+            f"the fitted v_th = {fit.v_threshold:.4g} lands on the point v0 = "
+            f"{v0[int(np.argmin(np.abs(v0 - fit.v_threshold)))]:.4g} with an error "
+            f"({fit.v_threshold_stderr:.2g}) smaller than the spacing of the points "
+            f"({spacing:.2g}): not a measurement"
+        )
+    return fit, ""
+
+
+def curve_anchor(threshold: MeasuredThreshold) -> float:
+    """The velocity the curve's factors multiply: the measured threshold, else the smallest
+    v0 where every run migrated, else the smallest migrating v0, else NaN."""
+    if threshold.measured:
+        return threshold.v_threshold
+    lo, hi = threshold.bracket
+    if math.isfinite(hi):
+        return hi
+    moving = [run.v0 for run in threshold.valid_runs if run.migrating]
+    return min(moving) if moving else math.nan
 
 
 def compare_model(scene: Scene, model: str, options: SweepOptions) -> ModelComparison:
-    """Threshold, velocity curve, fits and size scan of one model on ``scene``."""
+    """Threshold, velocity curve, fits and size scan of one model on ``scene``.
+
+    A model whose threshold search saw no transition still gets its section: the runs, the
+    reason, and no curve.
+    """
     from . import api
 
     start = time.perf_counter()
     threshold = model_threshold(scene, model, options)
     ratio = size_ratio(scene)
-    velocities = [threshold.bracket[1] * f for f in scene["compare.velocity_factors"]]
-    curve = velocity_curve(scene, model, velocities, options)
-    reduced = reduced_relative_velocity(
-        curve["v0"],
-        curve["lb_relative_velocity"],
-        curve["stderr"].fillna(0.0),
-        ratio,
-        threshold.v_threshold,
-    )
-    curve = curve.assign(x=reduced.x, y=reduced.y, y_err=reduced.y_err)
-    fit_approx = _fit(curve, ratio, exact=False)
-    fit_exact = _fit(curve, ratio, exact=True) if model == "vertex" else None
-    sizes, size_fit = size_scan(scene, model, scene["compare.area_ratios"], options)
+    anchor = curve_anchor(threshold)
+    fit_notes: dict[str, str] = {}
+    if math.isfinite(anchor):
+        velocities = [anchor * f for f in scene["compare.velocity_factors"]]
+        curve = velocity_curve(scene, model, velocities, options)
+        reduced = reduced_relative_velocity(
+            curve["v0"],
+            curve["lb_relative_velocity"],
+            curve["stderr"].fillna(0.0),
+            ratio,
+            anchor,
+        )
+        curve = curve.assign(x=reduced.x, y=reduced.y, y_err=reduced.y_err)
+        fit_approx, fit_notes["anal_approx"] = _fit(curve, ratio, exact=False)
+        fit_exact = None
+        if model == "vertex":
+            fit_exact, fit_notes["anal_exact"] = _fit(curve, ratio, exact=True)
+    else:
+        velocities = []
+        curve = pd.DataFrame(
+            columns=["v0", "lb_relative_velocity", "stderr", "migrating", "t1_lb_in_window"]
+            + ["wall_seconds", "x", "y", "y_err"]
+        )
+        fit_approx = fit_exact = None
+        fit_notes["anal_approx"] = "no run migrated: no velocity curve"
+    sizes, size_fit, size_note = size_scan(scene, model, scene["compare.area_ratios"], options)
     # The figures of one run show migration: take the middle one of the migrating curve points
     # (pinned LB states above threshold exist, see docs/physics-findings.md).
-    migrating = curve.loc[curve["migrating"], "v0"].tolist() or velocities
+    migrating = curve.loc[curve["migrating"].astype(bool), "v0"].tolist() or velocities
+    if not migrating:
+        migrating = [max(run.v0 for run in threshold.runs)]
     example_v0 = migrating[len(migrating) // 2]
     example = api.run(_at_velocity(scene, example_v0), model)
     runs = len(threshold.runs) + len(curve) + int(sizes["runs"].sum()) + 1
     seconds = (
         _seconds(threshold.runs)
-        + float(curve["wall_seconds"].fillna(0.0).sum())
+        + float(pd.to_numeric(curve["wall_seconds"]).fillna(0.0).sum())
         + float(sizes["cpu_seconds"].sum())
         + float(example.summary["wall_seconds"])
     )
@@ -378,6 +526,9 @@ def compare_model(scene: Scene, model: str, options: SweepOptions) -> ModelCompa
         n_runs=runs,
         cpu_seconds=seconds,
         wall_seconds=time.perf_counter() - start,
+        curve_anchor=anchor,
+        fit_notes=fit_notes,
+        size_note=size_note,
     )
 
 

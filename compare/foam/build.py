@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from .hexagonal import hexagonal
+from .jitter import jitter_vertices
 from .large_bubble import inflate_large_bubble, merge_large_bubble
 from .network import FoamNetwork
 from .voronoi import voronoi
@@ -19,9 +20,10 @@ def build_foam(scene: Scene) -> FoamNetwork:
     """The model-neutral network of a scene, lengths in units of the small-bubble size.
 
     Reads ``foam.kind`` ("hexagonal" | "voronoi"), ``foam.nx``, ``foam.ny``, ``foam.seed``,
-    ``foam.polydispersity``, ``foam.lloyd_iterations`` (voronoi only) and, when the scene has a
-    ``[large_bubble]`` section, ``large_bubble.area_ratio``, ``large_bubble.method``
-    ("inflate" | "merge") and ``large_bubble.position``.
+    ``foam.polydispersity``, ``foam.lloyd_iterations`` (voronoi only), ``foam.jitter`` (a
+    random displacement of every vertex, :func:`compare.foam.jitter.jitter_vertices`) and, when
+    the scene has a ``[large_bubble]`` section, ``large_bubble.area_ratio``,
+    ``large_bubble.method`` ("inflate" | "merge") and ``large_bubble.position``.
 
     Returns
     -------
@@ -43,6 +45,7 @@ def build_foam(scene: Scene) -> FoamNetwork:
         )
     else:
         raise ValueError(f"foam.kind = {kind!r} is not allowed: expected 'hexagonal' or 'voronoi'")
+    net = jitter_vertices(net, scene["foam.jitter"], seed)
     if scene.has("large_bubble"):
         method = scene["large_bubble.method"]
         ratio = scene["large_bubble.area_ratio"]

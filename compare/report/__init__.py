@@ -26,6 +26,7 @@ from .figures import (
     Unavailable,
     foams_figure,
     png_base64,
+    probability_figure,
     reduced_figure,
     size_figure,
     trajectory_figure,
@@ -131,6 +132,14 @@ def _captions(comparison: Comparison) -> dict[str, str]:
             f"both after run.duration = {number(duration)} ({unit}): the same distance travelled "
             "by the flow. LB highlighted."
         ),
+        "fig-probability": (
+            "Migration probability p(v0), one panel per model: dots, the fraction of the runs "
+            "at each v0 that migrated (error bars sqrt(p(1-p)/n), at least 1/2n); ticks at 0 "
+            "and 1, every run (x: invalid, not counted); line, the probit "
+            "Phi(ln(v0/v_th)/s) fitted by maximum likelihood; band, the 95 % "
+            "profile-likelihood interval of v_th. Runs differ by their seed: the Potts noise, "
+            "the vertex foam's jitter (foam.jitter)."
+        ),
         "fig-trajectory": (
             "LB trajectory relative to the imposed flow, (x_LB - v0 t, y_LB) from its start "
             "(open circle), in small-bubble sizes sqrt(A) of each model (length_scale); dots: "
@@ -145,17 +154,18 @@ def _captions(comparison: Comparison) -> dict[str, str]:
         "fig-reduced": (
             "Reduced relative velocity (v_LB - v0)/(v0 D/d) against v_th/v0 (the paper's Fig "
             "vdev0fit), mean over the measurement window with its standard error, v_th the "
-            "bracketed threshold of each model. Lines: eq anal_approx (solid) and eq anal_exact "
-            "(dash-dot) times each model's fitted prefactor, drawn at x v_th,fit/v_th so that "
-            "they meet the points they were fitted to; dashed: prefactor 1, where no fit exists."
+            "measured threshold of each model (p = 1/2). Lines: eq anal_approx (solid) and eq "
+            "anal_exact (dash-dot) times each model's fitted prefactor, drawn at x v_th,fit/v_th "
+            "so that they meet the points they were fitted to; dashed: prefactor 1, where no "
+            "fit exists."
         ),
         "fig-size": (
             "Threshold against LB size D/d, log-log. Each model's thresholds are normalised by "
             "its own value at the largest LB, so that both share one axis (their velocity units "
-            "differ); error bars: the bisection bracket. Solid: fitted power laws. Through 1 at "
-            "the largest LB, the slopes of eq vth: dashed L_geo = d, dotted L_geo = D, dark "
-            "alpha = 2/3 (vertex friction), light alpha = 0.5; green dash-dot: the experimental "
-            "-3.7."
+            "differ); error bars: the 95 % interval of each threshold. Solid: fitted power laws. "
+            "Through 1 at the largest LB, the slopes of eq vth: dashed L_geo = d, dotted "
+            "L_geo = D, dark alpha = 2/3 (vertex friction), light alpha = 0.5; green dash-dot: "
+            "the experimental -3.7."
         ),
     }
 
@@ -205,6 +215,7 @@ def write_report(comparison: Comparison, out_dir: Path) -> Path:
     captions = _captions(comparison)
     builders: dict[str, Callable[[], Drawn]] = {
         "fig-foams": lambda: foams_figure(models),
+        "fig-probability": lambda: probability_figure(models),
         "fig-trajectory": lambda: trajectory_figure(models),
         "fig-velocity-time": lambda: velocity_time_figure(models),
         "fig-reduced": lambda: reduced_figure(models, comparison.size_ratio),
@@ -233,7 +244,8 @@ def write_report(comparison: Comparison, out_dir: Path) -> Path:
     body += [
         _table(
             "tab-thresholds",
-            "Bracketed thresholds (each model in its own units)",
+            "Measured thresholds: p(v0) = 1/2 with its 95 % profile-likelihood interval (each "
+            "model in its own units)",
             lambda: thresholds_table(models),
         ),
         _table(

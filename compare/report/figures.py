@@ -31,6 +31,7 @@ __all__ = [
     "Drawn",
     "MODEL_COLOURS",
     "NO_FIT",
+    "probability_figure",
     "new_figure",
     "png_base64",
     "foams_figure",
@@ -220,8 +221,12 @@ def _migrating_points(curve: pd.DataFrame) -> pd.DataFrame:
 
 
 def fit_threshold_ratio(result: Any, fit: Any) -> float:
-    """v_th(fit) / v_th(bracket): maps the curve's x (bracketed threshold) to the fit's x."""
-    return float(fit.v_threshold) / float(result.threshold.v_threshold)
+    """v_th(fit) / the curve's anchor (the measured threshold): maps the curve's x to the
+    fit's x."""
+    anchor = getattr(result, "curve_anchor", math.nan)
+    if not math.isfinite(anchor):
+        anchor = float(result.threshold.v_threshold)
+    return float(fit.v_threshold) / float(anchor)
 
 
 def reduced_figure(models: Mapping[str, Any], size_ratio: float) -> Drawn:
@@ -274,7 +279,8 @@ def reduced_figure(models: Mapping[str, Any], size_ratio: float) -> Drawn:
             y = fit.prefactor * np.asarray(fit.reduced_law(np.clip(x * ratio, 0.0, None)))
             ax.plot(x, y, style, color=colour, label=f"{name}: {law} x {fit.prefactor:.3g}")
         if result.fit_approx is None:
-            notes.append(f"{name}: anal_approx fit not available: {NO_FIT}")
+            why = (getattr(result, "fit_notes", {}) or {}).get("anal_approx") or NO_FIT
+            notes.append(f"{name}: anal_approx fit not available: {why}")
     if drawn_points == 0:
         raise _none_left(notes)
     for law, done in fitted.items():
@@ -306,9 +312,9 @@ def size_figure(models: Mapping[str, Any]) -> Drawn:
     for name, result in models.items():
         sizes = result.sizes
         if sizes is not None and len(sizes):
-            unbracketed = sizes[~np.isfinite(sizes["v_threshold"].to_numpy(float))]
-            for ratio in unbracketed["area_ratio"]:
-                notes.append(f"{name}: LB of {ratio:g} areas: no threshold bracketed")
+            unmeasured = sizes[~np.isfinite(sizes["v_threshold"].to_numpy(float))]
+            for ratio, why in zip(unmeasured["area_ratio"], unmeasured["note"], strict=True):
+                notes.append(f"{name}: LB of {ratio:g} areas: threshold not measured: {why}")
             sizes = sizes[np.isfinite(sizes["v_threshold"].to_numpy(float))]
         if sizes is None or len(sizes) == 0:
             notes.append(f"{name}: not available: no size scan")
@@ -331,8 +337,8 @@ def size_figure(models: Mapping[str, Any]) -> Drawn:
             np.abs(
                 np.vstack(
                     [
-                        sizes["v_threshold"] - sizes["bracket_low"],
-                        sizes["bracket_high"] - sizes["v_threshold"],
+                        sizes["v_threshold"] - sizes["interval_low"],
+                        sizes["interval_high"] - sizes["v_threshold"],
                     ]
                 )
             )
@@ -341,7 +347,8 @@ def size_figure(models: Mapping[str, Any]) -> Drawn:
         ax.errorbar(ratio, value, yerr=error, fmt="o", color=colour, capsize=3, label=name)
         fit = result.size_fit
         if fit is None:
-            notes.append(f"{name}: exponent not available: no power-law fit")
+            why = getattr(result, "size_note", "") or "no power-law fit"
+            notes.append(f"{name}: exponent not available: {why}")
             continue
         line = np.geomspace(ratio.min(), ratio.max(), 50)
         ax.plot(
@@ -375,5 +382,50 @@ def size_figure(models: Mapping[str, Any]) -> Drawn:
     ax.set_xlabel("D/d")
     ax.set_ylabel("v_th / v_th(largest LB)")
     ax.legend(loc="best", fontsize=7)
+    figure.tight_layout()
+    return Drawn(figure, notes)
+
+
+def probability_figure(models: Mapping[str, Any]) -> Drawn:
+    """p(v0): the fraction of runs that migrated at each v0 (binomial error bars), every run
+    as a tick at 0 or 1, the fitted probit and the threshold's 95 % interval, one panel per
+    model (each in its own units)."""
+    notes: list[str] = []
+    panels = [(name, result) for name, result in models.items() if result.threshold.runs]
+    if not panels:
+        raise Unavailable("no threshold runs")
+    figure = new_figure(4.6 * len(panels), 3.8)
+    axes = np.atleast_1d(figure.subplots(1, len(panels)))
+    for ax, (name, result) in zip(axes, panels, strict=True):
+        threshold = result.threshold
+        colour = _colour(name)
+        table = threshold.probability_table()
+        v0 = np.array([row["v0"] for row in table])
+        runs = np.array([row["runs"] for row in table], dtype=float)
+        fraction = np.array([row["fraction"] for row in table])
+        # Wilson-free binomial error: sqrt(p (1 - p) / n), floored at 1/(2n) so that 0 and 1
+        # still show how many runs they rest on.
+        error = np.maximum(np.sqrt(fraction * (1 - fraction) / runs), 0.5 / runs)
+        ax.errorbar(v0, fraction, yerr=error, fmt="o", color=colour, capsize=3, label="runs")
+        for run in threshold.runs:
+            marker = "x" if run.details.get("verdict") == "invalid" else "|"
+            ax.plot(run.v0, 1.04 if run.migrating else -0.04, marker, color="0.4", ms=6)
+        if threshold.measured:
+            line = np.geomspace(v0.min() / 1.1, v0.max() * 1.1, 200)
+            ax.plot(line, threshold.fit.probability(line), "-", color=colour, label="probit")
+            lo, hi = threshold.interval
+            ax.axvspan(lo, hi, color=colour, alpha=0.15, label="95 % interval of v_th")
+            ax.axvline(threshold.v_threshold, color=colour, lw=0.8)
+        else:
+            notes.append(f"{name}: no threshold: {threshold.reason}")
+        if threshold.invalid_runs:
+            notes.append(f"{name}: {threshold.invalid_runs} invalid run(s) (x), not counted")
+        ax.set_xscale("log")
+        ax.set_ylim(-0.1, 1.1)
+        units = (result.units or {}).get("velocity", "")
+        ax.set_xlabel(f"v0 [{units}]")
+        ax.set_ylabel("fraction migrating")
+        ax.set_title(name)
+        ax.legend(loc="best", fontsize=7)
     figure.tight_layout()
     return Drawn(figure, notes)

@@ -61,26 +61,65 @@ def plus_minus(value: float, error: float) -> str:
     return f"{value:.{decimals}f} ± {error:.{decimals}f}"
 
 
+def _interval(threshold: Any) -> str:
+    lo, hi = threshold.interval
+    return f"[{number(lo, 4)}, {number(hi, 4)}]"
+
+
 def thresholds_table(models: Mapping[str, Any]) -> Table:
-    """Bracketed threshold of each model on the scene's LB."""
+    """Measured threshold of each model: p(v0) = 1/2 with its 95 % interval, the transition's
+    width, the goodness of the probit, and the runs' own bracket beside them."""
     rows = []
     for name, result in models.items():
         threshold = result.threshold
+        fit = threshold.fit
         low, high = threshold.bracket
-        flags = [] if threshold.converged else ["not converged"]
-        flags += [] if threshold.monotone else ["non-monotone"]
+        if threshold.measured:
+            value = number(threshold.v_threshold, 4)
+            half = f"± {100.0 * threshold.relative_uncertainty:.2g} %"
+        else:
+            value = f"not measured: {threshold.reason}"
+            half = "n/a"
+        if math.isfinite(fit.log_width):
+            width = (
+                f"≤ {number(math.exp(2 * fit.log_width_upper), 3)} (step)"
+                if fit.separated
+                else f"{number(fit.width_ratio, 3)} (≤ {number(math.exp(2 * fit.log_width_upper))})"
+            )
+        else:
+            width = "n/a"
+        goodness = (
+            f"p = {number(fit.p_value, 2)} ({fit.dof} dof)" if math.isfinite(fit.p_value) else "n/a"
+        )
+        flags = [] if threshold.converged else ["precision not reached"]
+        flags += [f"{threshold.invalid_runs} invalid"] if threshold.invalid_runs else []
+        flags += [f"{threshold.pinned_runs} pinned"] if threshold.pinned_runs else []
         rows.append(
             [
                 name,
-                number(threshold.v_threshold, 4),
-                f"[{number(low, 4)}, {number(high, 4)})",
-                f"{100.0 * threshold.relative_uncertainty:.2g} %",
+                value,
+                _interval(threshold) if threshold.measured else "n/a",
+                half,
+                width,
+                goodness,
+                f"[{number(low, 4)}, {number(high, 4)}]",
                 str((result.units or {}).get("velocity", "model units")),
                 str(len(threshold.runs)),
                 ", ".join(flags) or "converged",
             ]
         )
-    columns = ["model", "v_th", "bracket", "relative uncertainty", "units", "runs", "search"]
+    columns = [
+        "model",
+        "v_th (p = 1/2)",
+        "95 % interval",
+        "half-width",
+        "width v(p=0.84)/v(p=0.16)",
+        "goodness of fit",
+        "runs' bracket (none / all migrate)",
+        "units",
+        "runs",
+        "search",
+    ]
     return Table(columns, rows)
 
 
@@ -102,18 +141,22 @@ def fits_table(models: Mapping[str, Any]) -> Table:
             laws.append(("anal_exact", result.fit_exact))
         for law, fit in laws:
             paper = number(PAPER_PREFACTORS[law], 2)
+            measured = _interval(result.threshold) if result.threshold.measured else "n/a"
             if fit is None:
-                missing = f"not available: {NO_FIT}"
-                rows.append([name, law, missing, "n/a", "n/a", "n/a", paper])
+                why = (getattr(result, "fit_notes", {}) or {}).get(law) or NO_FIT
+                missing = f"not available: {why}"
+                rows.append([name, law, missing, measured, "n/a", "n/a", "n/a", "n/a", paper])
                 continue
             rows.append(
                 [
                     name,
                     law,
                     plus_minus(fit.v_threshold, fit.v_threshold_stderr),
+                    measured,
                     plus_minus(fit.prefactor, fit.prefactor_stderr),
                     _residual(fit.max_residual_fraction),
                     number(fit.reduced_chi2),
+                    str(fit.dof),
                     paper,
                 ]
             )
@@ -121,9 +164,11 @@ def fits_table(models: Mapping[str, Any]) -> Table:
         "model",
         "law",
         "fitted v_th",
+        "measured v_th (95 %)",
         "prefactor",
         "max |residual| / mean",
         "chi2 / dof",
+        "dof",
         "paper's prefactor (D/d = 3)",
     ]
     return Table(columns, rows)
@@ -140,7 +185,8 @@ def exponents_table(models: Mapping[str, Any]) -> Table:
         count = 0 if sizes is None else int(sizes["size_ratio"].nunique())
         fit = result.size_fit
         if fit is None:
-            reason = f"not available: {count} LB size{'s' if count != 1 else ''}"
+            why = getattr(result, "size_note", "") or f"{count} LB size{'s' if count != 1 else ''}"
+            reason = f"not available: {why}"
             rows.append([name, str(count), reason] + [number(p) for p in predictions.values()])
             continue
         span = f"{number(sizes['size_ratio'].min())} to {number(sizes['size_ratio'].max())}"
@@ -266,7 +312,8 @@ def size_agreement_sentence(models: Mapping[str, Any]) -> str:
         if name not in models:
             return f"Size exponents of the two models: not available: {name} was not run."
         if models[name].size_fit is None:
-            return f"Size exponents of the two models: not available: {name} has no size fit."
+            why = getattr(models[name], "size_note", "") or "no size fit"
+            return f"Size exponents of the two models: not available: {name}: {why}."
     vertex, potts = models["vertex"].size_fit, models["potts"].size_fit
     spread = math.hypot(vertex.exponent_stderr, potts.exponent_stderr)
     text = (

@@ -17,6 +17,15 @@ FOAM = {
         "float", 0.0, low=0.0, high=0.5, high_open=True, doc="relative std of target areas"
     ),
     "lloyd_iterations": Key("int", 2, low=0, high=200, doc="Lloyd relaxation steps (voronoi)"),
+    "jitter": Key(
+        "float",
+        0.0,
+        low=0.0,
+        high=0.2,
+        units="sqrt(bubble_area)",
+        doc="random displacement of every vertex before relaxation (from foam.seed): an ensemble "
+        "of foams for the deterministic vertex model",
+    ),
     "bubble_area": Key(
         "float", 1.0e-5, low=0.0, low_open=True, units="m^2", doc="mean small-bubble area"
     ),
@@ -137,29 +146,45 @@ OPTIONAL_SECTIONS = {
 }
 
 COMPARE = {
+    "first_bracket": Key(
+        "str",
+        "theory",
+        choices=("theory", "scene"),
+        doc="first two v0 of a threshold search: eq vth scaled to the scene from a reference "
+        "foam, x 1/2 and x 2 (theory), or compare.<model>_bracket (scene)",
+    ),
     "vertex_bracket": Key(
-        "pair", [0.01, 0.08], units="m/s", doc="first guesses of v0 around the vertex threshold"
+        "pair",
+        [0.01, 0.08],
+        units="m/s",
+        doc="first two v0 of the vertex search when compare.first_bracket = 'scene'",
     ),
     "potts_bracket": Key(
         "pair",
         [0.003, 0.03],
         units="pixel/MCS",
-        doc="first guesses of v0 around the Potts threshold",
+        doc="first two v0 of the Potts search when compare.first_bracket = 'scene'",
     ),
     "relative_precision": Key(
-        "float", 0.15, low=0.005, high=2.0, doc="bisect the threshold until (hi - lo)/lo < this"
+        "float",
+        0.15,
+        low=0.005,
+        high=2.0,
+        doc="stop a threshold search when its 95 % interval is within a factor (1 + this) "
+        "of its centre",
     ),
-    "max_runs": Key("int", 14, low=2, high=200, doc="run budget of one threshold search"),
+    "max_runs": Key(
+        "int", 40, low=2, high=2000, doc="run budget of one threshold search (all replicas)"
+    ),
     "seeds_per_velocity": Key(
         "int",
         1,
         low=1,
         high=64,
         doc=(
-            "runs per v0 of a threshold search, with foam.seed, foam.seed + 1, ...; the v0 "
-            "migrates when more than half of them do (the Potts classification is stochastic "
-            "near threshold; the deterministic vertex model runs once per v0 when the seed "
-            "does not change the foam: a monodisperse hexagonal one)"
+            "ensemble members per v0 (foam.seed, foam.seed + 1, ...): Potts runs differ by "
+            "their noise, vertex runs by their foam (foam.jitter, Voronoi or polydisperse); a "
+            "vertex foam the seed does not change is run once per v0"
         ),
     ),
     "velocity_factors": Key(

@@ -13,8 +13,8 @@ from compare.scene import load_scene
 from compare.threshold import RunEvidence
 
 
-def _synthetic(scene, model, velocities, options, seeds=1):
-    """Threshold v* = 0.05 (D/d)^-3; an LB below 5 areas never migrates."""
+def _synthetic(scene, model, velocities, options):
+    """Threshold v* = 0.05 (D/d)^-3 (a step); an LB below 5 areas never migrates."""
     ratio = scene["large_bubble.area_ratio"]
     v_star = 0.05 * size_ratio(scene) ** -3.0
     return [
@@ -23,25 +23,71 @@ def _synthetic(scene, model, velocities, options, seeds=1):
     ]
 
 
-def test_size_scan_fits_the_exponent_and_keeps_sizes_without_a_bracket(monkeypatch):
-    monkeypatch.setattr(experiments, "classify", _synthetic)
-    scene = load_scene(
+def _sized_scene(extra=()):
+    return load_scene(
         "quick",
         [
+            "foam.nx=24",
+            "foam.ny=14",
             "compare.relative_precision=0.02",
-            "compare.max_runs=30",
+            "compare.max_runs=40",
+            "compare.seeds_per_velocity=2",
+            "compare.first_bracket='scene'",
             "compare.vertex_bracket=[0.001, 0.1]",
+            *extra,
         ],
     )
-    table, fit = size_scan(scene, "vertex", [3.0, 6.0, 9.0, 14.0], SweepOptions(workers=1))
+
+
+def test_size_scan_fits_the_exponent_and_keeps_sizes_without_a_threshold(monkeypatch):
+    monkeypatch.setattr(experiments, "classify_each", _synthetic)
+    scene = _sized_scene()
+    ratios = [3.0, 6.0, 12.0, 25.0, 50.0, 100.0]
+    table, fit, note = size_scan(scene, "vertex", ratios, SweepOptions(workers=1))
     # The LB of 3 never migrates: a row without a threshold, and its reason.
     small = table[table["area_ratio"] == 3.0].iloc[0]
-    assert math.isnan(small["v_threshold"]) and "bracket" in small["note"]
+    assert math.isnan(small["v_threshold"]) and "no run migrated" in small["note"]
     found = table[np.isfinite(table["v_threshold"])]
     expected = 0.05 * found["size_ratio"] ** -3.0
-    assert np.allclose(found["v_threshold"], expected, rtol=0.02)
-    assert fit.exponent == pytest.approx(-3.0, abs=0.05)
+    # Each threshold within its own 95 % interval of the truth, intervals within 2 %.
+    assert np.all(found["interval_low"] <= expected) and np.all(expected <= found["interval_high"])
+    assert np.allclose(found["v_threshold"], expected, rtol=0.03)
+    assert note == "" and fit.exponent == pytest.approx(-3.0, abs=0.05)
     assert table["cpu_seconds"].sum() == table["runs"].sum()  # 1 s per synthetic run
+
+
+@pytest.mark.parametrize(
+    ("ratios", "why"),
+    [([6.0, 9.0, 14.0], "needs at least 4"), ([6.0, 8.0, 10.0, 14.0], "span 1.5")],
+)
+def test_no_size_exponent_from_too_few_or_too_close_sizes(monkeypatch, ratios, why):
+    """Through 3 sizes, or 4 spanning 1.5x in D/d, the exponent is not reported, and the reason
+    is (issue 9, item 5)."""
+    monkeypatch.setattr(experiments, "classify_each", _synthetic)
+    table, fit, note = size_scan(_sized_scene(), "vertex", ratios, SweepOptions(workers=1))
+    assert fit is None and why in note
+    assert np.isfinite(table["v_threshold"]).all()
+
+
+def test_first_bracket_scales_eq_vth_to_the_scene():
+    """v_th ~ (D/d)^(-2/alpha) gamma lambda^(-1/alpha): a 4x smaller LB area (D/d / 2) raises
+    the vertex guess 2^3 = 8x at alpha = 2/3 and the Potts guess 2^2 = 4x; doubling the tension
+    doubles the vertex guess; the bracket is the guess x 1/2 and x 2."""
+    base = load_scene("default", ["large_bubble.area_ratio=20.0"])
+    small = base.with_overrides(["large_bubble.area_ratio=5.0"])
+    ratio = size_ratio(base) / size_ratio(small)
+    lo, hi = experiments.first_bracket(base, "vertex")
+    assert hi / lo == pytest.approx(4.0)
+    assert math.sqrt(lo * hi) == pytest.approx(experiments.VERTEX_REFERENCE["v_th"], rel=1e-3)
+    small_lo, _ = experiments.first_bracket(small, "vertex")
+    assert small_lo / lo == pytest.approx(ratio**3, rel=1e-9)
+    potts_lo, _ = experiments.first_bracket(base, "potts")
+    potts_small, _ = experiments.first_bracket(small, "potts")
+    assert potts_small / potts_lo == pytest.approx(ratio**2, rel=1e-9)
+    tense = base.with_overrides(["effects.tension.surface_tension=0.05"])
+    assert experiments.first_bracket(tense, "vertex")[0] == pytest.approx(2 * lo)
+    given = base.with_overrides(["compare.first_bracket='scene'"])
+    assert experiments.first_bracket(given, "vertex") == tuple(given["compare.vertex_bracket"])
 
 
 def test_majority_votes_and_takes_the_scatter_of_the_seeds():
@@ -72,7 +118,8 @@ class _RecordingOptions(SweepOptions):
 @pytest.mark.parametrize(
     ("model", "overrides", "runs_per_v0"),
     [
-        ("vertex", [], 1),  # monodisperse honeycomb, deterministic model: 3 identical runs
+        ("vertex", ["foam.jitter=0.0"], 1),  # monodisperse honeycomb: 3 identical runs
+        ("vertex", ["foam.jitter=0.05"], 3),  # the seed draws the vertex displacements
         ("vertex", ["foam.polydispersity=0.1"], 3),  # the seed draws the target areas
         ("vertex", ["foam.kind='voronoi'"], 3),
         ("potts", [], 3),  # the seed drives the Metropolis draws

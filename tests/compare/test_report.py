@@ -35,7 +35,8 @@ from compare.report.series import lb_velocity, moving_average, relative_trajecto
 from compare.report.tables import agreement
 from compare.result import empty_t1_table
 from compare.scene import load_scene
-from compare.threshold import RunEvidence, ThresholdResult
+from compare.threshold import RunEvidence
+from compare.threshold_search import MeasuredThreshold, measure_threshold
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 PREFACTORS = {"vertex": 0.22, "potts": 0.19}
@@ -51,19 +52,17 @@ LENGTH_SCALES = {"vertex": math.sqrt(1e-5), "potts": 8.0}
 # --------------------------------------------------------------------------- synthetic data
 
 
-def _threshold(v_th: float) -> ThresholdResult:
-    low, high = 0.96 * v_th, 1.04 * v_th
-    runs = (
-        RunEvidence(0.5 * v_th, False, 0.0, 0.0),
-        RunEvidence(low, False, 0.0, 0.0),
-        RunEvidence(high, True, 0.03 * v_th, 0.003 * v_th),
-        RunEvidence(2.0 * v_th, True, 0.5 * v_th, 0.02 * v_th, details={"wall_seconds": 1.5}),
-    )
-    return ThresholdResult(
-        v_threshold=math.sqrt(low * high),
-        bracket=(low, high),
-        relative_uncertainty=math.sqrt(high / low) - 1.0,
-        runs=runs,
+def _threshold(v_th: float) -> MeasuredThreshold:
+    """A measured threshold: a step at v_th, 4 runs per level, searched to +-4 %."""
+
+    def classify_many(velocities):
+        return [
+            RunEvidence(v, v > v_th, 0.3 * (v - v_th) if v > v_th else 0.0, 0.01 * v_th)
+            for v in velocities
+        ]
+
+    return measure_threshold(
+        classify_many, (0.5 * v_th, 2.0 * v_th), precision=0.04, max_runs=80, replicas=4
     )
 
 
@@ -99,9 +98,10 @@ def _sizes(model: str, rng: np.random.Generator, area_ratios: list[float]) -> pd
             "area_ratio": area_ratios,
             "size_ratio": ratios,
             "v_threshold": v_th,
-            "bracket_low": v_th / 1.04,
-            "bracket_high": v_th * 1.04,
-            "log_sigma": np.full(v_th.size, math.log(1.04**2) / math.sqrt(12.0)),
+            "interval_low": v_th / 1.04,
+            "interval_high": v_th * 1.04,
+            "log_sigma": np.full(v_th.size, math.log(1.04**2) / (2 * 1.96)),
+            "note": "",
             "runs": np.full(v_th.size, 7),
         }
     )
@@ -325,17 +325,24 @@ def test_tables_hold_the_synthetic_numbers(full_report, comparison):
         assert row[0] == name
         v_th = comparison.models[name].threshold.v_threshold
         assert leading(row[1]) == pytest.approx(v_th, rel=1e-3)
-        assert row[4] == UNITS[name]["velocity"]
+        # a step at THRESHOLDS: the 95 % interval holds it and is within +-4 %
+        lo, hi = (float(x) for x in row[2].strip("[]").split(","))
+        assert lo <= THRESHOLDS[name] <= hi and math.sqrt(hi / lo) - 1 < 0.04
+        assert row[7] == UNITS[name]["velocity"]
     approx = {row[0]: row for row in page.tables["tab-fits"] if row[1] == "anal_approx"}
+    approx_dof = {name: comparison.models[name].fit_approx.dof for name in PREFACTORS}
     for name, prefactor in PREFACTORS.items():
         # the prefactor the synthetic curve was made with, recovered through 3 % noise
-        assert leading(approx[name][3]) == pytest.approx(prefactor, abs=0.01)
-        assert approx[name][4].endswith("(< 20 %)")
-        assert approx[name][6] == "0.2"
+        assert leading(approx[name][4]) == pytest.approx(prefactor, abs=0.01)
+        assert approx[name][5].endswith("(< 20 %)")
+        assert approx[name][7] == str(approx_dof[name])
+        assert approx[name][8] == "0.2"
     exponents = {row[0]: row for row in page.tables["tab-exponents"]}
     for name, exponent in SIZE_EXPONENTS.items():
         assert leading(exponents[name][2]) == pytest.approx(exponent, abs=0.15)
     assert page.tables["tab-cost"][-1][:2] == ["total", "80"]
+    # the exponent is fitted from 4 sizes spanning 1.7x in D/d here (the table shows what it is
+    # given; compare.experiments.size_scan refuses such a span: tested in test_experiments.py)
 
 
 def test_page_is_self_contained(full_report):
@@ -371,11 +378,14 @@ def test_data_files(full_report, comparison):
     out, _ = full_report
     for name in ("vertex", "potts"):
         data = json.loads((out / f"threshold-{name}.json").read_text())
-        assert data["v_threshold"] == pytest.approx(comparison.models[name].threshold.v_threshold)
-        assert len(data["bracket"]) == 2 and data["bracket"][0] < data["bracket"][1]
-        # bracket [0.96, 1.04] v_th: within a factor sqrt(1.04 / 0.96) of the geometric mean
-        assert data["relative_uncertainty"] == pytest.approx(math.sqrt(1.04 / 0.96) - 1.0)
-        assert len(data["runs"]) == 4
+        threshold = comparison.models[name].threshold
+        assert data["v_threshold"] == pytest.approx(threshold.v_threshold)
+        lo, hi = data["interval_95"]
+        assert lo <= THRESHOLDS[name] <= hi
+        assert data["relative_uncertainty"] == pytest.approx(math.sqrt(hi / lo) - 1.0)
+        assert data["measured"] and data["reason"] == ""
+        assert len(data["runs"]) == len(threshold.runs) == data["n_runs"]
+        assert len(data["fitted_curve"]["v0"]) == len(data["fitted_curve"]["p"]) > 10
         for run in data["runs"]:
             assert {"v0", "migrating", "lb_relative_velocity"} <= set(run)
         table = pd.read_csv(out / f"results-{name}.csv")
