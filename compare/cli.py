@@ -29,6 +29,11 @@ def _scene_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, help="output folder (created atomically)")
     parser.add_argument("--force", action="store_true", help="replace an existing --out folder")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--progress",
+        action="store_true",
+        help="show progress bars even when the output is not a terminal",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -55,8 +60,24 @@ def build_parser() -> argparse.ArgumentParser:
     bench = commands.add_parser("bench", help="run the benchmarks in benchmarks/ (source tree)")
     bench.add_argument("--quick", action="store_true", help="small sizes only")
     bench.add_argument("names", nargs="*", help="benchmark names (default: all), e.g. vertex_step")
-    commands.add_parser("scenes", help="list the built-in scenes")
+    scenes = commands.add_parser("scenes", help="list the built-in scenes")
+    scenes.add_argument(
+        "--show", metavar="NAME", help="print one scene resolved with its defaults (TOML)"
+    )
+    _add_keys_command(commands)
     return parser
+
+
+def _add_keys_command(commands) -> None:
+    from .keys import FORMATS
+
+    keys = commands.add_parser(
+        "keys", help="every scene key: type, default, units, allowed range, role, meaning"
+    )
+    keys.add_argument(
+        "section", nargs="?", help="one section (foam, effects.t1, potts, ...) or 'effects'"
+    )
+    keys.add_argument("--format", choices=FORMATS, default="text", help="output format")
 
 
 def _overrides(args: argparse.Namespace) -> list[str]:
@@ -66,16 +87,58 @@ def _overrides(args: argparse.Namespace) -> list[str]:
     return overrides
 
 
-def _progress_bar(total: float, quiet: bool, label: str):
-    if quiet:
+def _progress_choice(args: argparse.Namespace) -> bool | None:
+    """--quiet: no bar; --progress: a bar; neither: a bar only on a terminal (None)."""
+    if args.quiet:
+        return False
+    return True if getattr(args, "progress", False) else None
+
+
+# The run bar counts in the scene's duration unit; 3 significant digits, and the wall-time
+# elapsed and remaining (tqdm's default prints the raw float and a rate in seconds per unit).
+RUN_BAR_FORMAT = (
+    "{desc}: {percentage:3.0f}%|{bar}| {n:.3g}/{total:.3g} {unit} [{elapsed}<{remaining}]"
+)
+MODEL_TIME_UNITS = {"vertex": "s", "potts": "MCS"}
+
+
+def _progress_bar(
+    total: float, show: bool | None, label: str, unit: str = "", per_unit: float = 1.0
+):
+    """A run's progress bar: ``(update, close)``; ``update(model_time, total_model_time)``.
+
+    Parameters
+    ----------
+    total : float
+        Length of the run in the unit the bar counts (flow lengths, or s / MCS).
+    show : bool or None
+        True: always; False: never; None: only when standard error is a terminal.
+    label : str
+        Text before the bar.
+    unit : str
+        What the bar counts, printed after the numbers.
+    per_unit : float
+        Model time of one counted unit (the callback reports model time).
+    """
+    if show is None:
+        show = sys.stderr.isatty()
+    if not show:
         return None, lambda: None
     from tqdm import tqdm
 
-    bar = tqdm(total=total, desc=label, unit="t", leave=True, dynamic_ncols=True)
+    bar = tqdm(
+        total=total,
+        desc=label,
+        unit=unit,
+        leave=True,
+        dynamic_ncols=True,
+        bar_format=RUN_BAR_FORMAT,
+        file=sys.stderr,
+    )
 
     def update(current: float, _total: float) -> None:
-        bar.n = min(current, total)
-        bar.refresh()
+        # tqdm redraws at most every mininterval (0.1 s) however often the run reports.
+        bar.update(min(current / per_unit, total) - bar.n)
 
     return update, bar.close
 
@@ -88,9 +151,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene, _overrides(args))
     name = Path(args.scene).stem
     out = args.out or Path("results") / f"{name}-{args.model}"
-    total = api.model_time_scene(scene, args.model)[0]["run.duration"]
+    per_unit = api.model_time_scene(scene, args.model)[1]
+    unit = scene["run.duration_unit"]
+    unit = "flow lengths" if unit == "flow_length" else MODEL_TIME_UNITS[args.model]
     with atomic_directory(out, force=args.force) as work:
-        update, close = _progress_bar(total, args.quiet, f"{args.model} {name}")
+        update, close = _progress_bar(
+            scene["run.duration"], _progress_choice(args), f"{args.model} {name}", unit, per_unit
+        )
         try:
             result = api.run(scene, args.model, progress=update)
         finally:
@@ -151,7 +218,7 @@ def _sweep_options(args: argparse.Namespace):
     from .experiments import SweepOptions
 
     cache = None if args.no_cache else str(args.cache_dir)
-    return SweepOptions(args.workers, args.scheduler, cache, progress=not args.quiet)
+    return SweepOptions(args.workers, args.scheduler, cache, progress=_progress_choice(args))
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -231,10 +298,29 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return status
 
 
-def cmd_scenes(_args: argparse.Namespace) -> int:
+def cmd_scenes(args: argparse.Namespace) -> int:
     from .scene import builtin_scenes
 
+    if args.show:
+        return cmd_scene_show(args.show)
     print("\n".join(builtin_scenes()))
+    return 0
+
+
+def cmd_scene_show(name: str) -> int:
+    """Print one scene (built-in name or TOML path) with every key filled in, as TOML."""
+    from .keys import scene_toml
+    from .scene import load_scene
+
+    print(scene_toml(load_scene(name)), end="")
+    return 0
+
+
+def cmd_keys(args: argparse.Namespace) -> int:
+    """Print the scene-key reference generated from the schema."""
+    from .keys import RENDERERS
+
+    print(RENDERERS[args.format](args.section), end="")
     return 0
 
 
@@ -244,6 +330,7 @@ COMMANDS = {
     "threshold": cmd_threshold,
     "bench": cmd_bench,
     "scenes": cmd_scenes,
+    "keys": cmd_keys,
 }
 
 

@@ -52,14 +52,14 @@ class SweepOptions:
         A dask.distributed scheduler address; overrides ``workers``.
     cache_dir : str or None
         Folder of the per-run cache (None: no cache).
-    progress : bool
-        Show a progress bar of runs done and left.
+    progress : bool or None
+        Show a progress bar of runs done and left (None: only on a terminal).
     """
 
     workers: int | None = None
     scheduler: str | None = None
     cache_dir: str | None = None
-    progress: bool = True
+    progress: bool | None = None
 
     def run(self, specs: list[RunSpec]) -> list[dict[str, Any]]:
         """Run (or read from the cache) every spec; summaries in the same order."""

@@ -380,7 +380,7 @@ def run_many(
     scheduler: Any = None,
     cache_dir: str | os.PathLike[str] | None = None,
     runner: Runner | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
 ) -> SweepResults:
     """Run every spec (in parallel), reusing cached results; summaries in the order of ``specs``.
 
@@ -397,8 +397,9 @@ def run_many(
         Folder of cached results (``<key>.json``). None: no cache, everything is computed.
     runner : callable, optional
         Top-level function ``(scene_dict, model) -> summary dict``; default :func:`default_runner`.
-    progress : bool
-        Show a tqdm bar of runs done and left (cached runs count as done at once).
+    progress : bool, optional
+        Show a tqdm bar of runs done and left (cached runs count as done at once), the cached
+        and failed counts and the v0 of the last finished run. None: only on a terminal.
 
     Returns
     -------
@@ -454,7 +455,14 @@ def run_many(
         _check_picklable(runner)
         outcomes = _process_pool(todo, runner, workers)
     with tqdm(
-        total=stats.total, initial=stats.cached, unit="run", desc="runs", disable=not progress
+        total=stats.total,
+        initial=stats.cached,
+        unit="run",
+        desc="runs",
+        disable=None if progress is None else not progress,
+        # tqdm's default adds a rate printed as 5.2f (12345.67run/s): the ETA says enough.
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} "
+        "[{elapsed}<{remaining}{postfix}]",
     ) as bar:
         for spec, (status, value, detail) in outcomes:
             if status == "ok":
@@ -467,7 +475,8 @@ def run_many(
                 failures.append(RunFailure(spec.key, spec.model, spec.scene.source, value, detail))
                 stats.failed += 1
             bar.update(1)
-            bar.set_postfix(cached=stats.cached, failed=stats.failed, refresh=False)
+            v0 = spec.scene["effects.flow.velocity"] if spec.scene.has("effects.flow") else 0.0
+            bar.set_postfix(cached=stats.cached, failed=stats.failed, v0=v0, refresh=False)
     if failures:
         raise SweepError(failures, stats)
     return SweepResults((copy.deepcopy(done[spec.key]) for spec in specs), stats)

@@ -9,34 +9,68 @@ from __future__ import annotations
 from .spec import Key
 
 FOAM = {
-    "kind": Key("str", "hexagonal", choices=("hexagonal", "voronoi"), doc="network type"),
-    "nx": Key("int", 24, low=2, doc="bubbles along the flow (x)"),
-    "ny": Key("int", 14, low=2, doc="bubbles across the flow (y); even for hexagonal"),
-    "seed": Key("int", 1, low=0, doc="the one seed every random choice flows from"),
+    "kind": Key(
+        "str", "hexagonal", choices=("hexagonal", "voronoi"), doc="network type", role="physics"
+    ),
+    "nx": Key("int", 24, low=2, doc="bubbles along the flow (x)", role="accuracy"),
+    "ny": Key(
+        "int", 14, low=2, doc="bubbles across the flow (y); even for hexagonal", role="accuracy"
+    ),
+    "seed": Key(
+        "int", 1, low=0, doc="the one seed every random choice flows from", role="statistics"
+    ),
     "polydispersity": Key(
-        "float", 0.0, low=0.0, high=0.5, high_open=True, doc="relative std of target areas"
+        "float",
+        0.0,
+        low=0.0,
+        high=0.5,
+        high_open=True,
+        doc="relative std of target areas",
+        role="physics",
     ),
-    "lloyd_iterations": Key("int", 2, low=0, high=200, doc="Lloyd relaxation steps (voronoi)"),
+    "lloyd_iterations": Key(
+        "int", 2, low=0, high=200, doc="Lloyd relaxation steps (voronoi)", role="physics"
+    ),
     "bubble_area": Key(
-        "float", 1.0e-5, low=0.0, low_open=True, units="m^2", doc="mean small-bubble area"
+        "float",
+        1.0e-5,
+        low=0.0,
+        low_open=True,
+        units="m^2",
+        doc="mean small-bubble area",
+        role="physics",
     ),
-    "gap": Key("float", 1.0e-3, low=0.0, low_open=True, units="m", doc="plate separation h"),
+    "gap": Key(
+        "float", 1.0e-3, low=0.0, low_open=True, units="m", doc="plate separation h", role="physics"
+    ),
 }
 
 LARGE_BUBBLE = {
-    "area_ratio": Key("float", 20.0, low=1.0, doc="LB area in small-bubble areas"),
+    "area_ratio": Key("float", 20.0, low=1.0, doc="LB area in small-bubble areas", role="physics"),
     "method": Key(
         "str",
         "inflate",
         choices=("inflate", "merge"),
         doc="inflate one bubble's reference area and relax (paper), or merge the nearest bubbles",
+        role="physics",
     ),
-    "position": Key("pair", [0.3, 0.5], doc="LB centre as fractions of the box (x, y) in [0, 1)"),
+    "position": Key(
+        "pair",
+        [0.3, 0.5],
+        doc="LB centre as fractions of the box (x, y) in [0, 1)",
+        role="accuracy",
+    ),
 }
 
 TENSION = {
     "surface_tension": Key(
-        "float", 0.025, low=0.0, low_open=True, units="N/m", doc="gamma; film line tension gamma*h"
+        "float",
+        0.025,
+        low=0.0,
+        low_open=True,
+        units="N/m",
+        doc="gamma; film line tension gamma*h",
+        role="physics",
     ),
 }
 
@@ -48,15 +82,27 @@ PRESSURE = {
         low_open=True,
         units="Pa",
         doc="P0 of P_k = P0 A_k0 / A_k; lowered from 1e5 Pa for stability, as in the paper",
+        role="physics",
     ),
 }
 
 FRICTION = {
     "liquid_viscosity": Key(
-        "float", 1.0e-3, low=0.0, low_open=True, units="Pa s", doc="eta_w of the soap solution"
+        "float",
+        1.0e-3,
+        low=0.0,
+        low_open=True,
+        units="Pa s",
+        doc="eta_w of the soap solution",
+        role="physics",
     ),
     "prefactor": Key(
-        "float", 10.0, low=0.0, low_open=True, doc="lambda in k = lambda eta^(2/3) gamma^(1/3)"
+        "float",
+        10.0,
+        low=0.0,
+        low_open=True,
+        doc="lambda in k = lambda eta^(2/3) gamma^(1/3)",
+        role="physics",
     ),
     "exponent": Key(
         "float",
@@ -65,6 +111,7 @@ FRICTION = {
         high=1.0,
         low_open=True,
         doc="friction force ~ v^exponent (2/3 in the paper, 1 = linear)",
+        role="physics",
     ),
     "min_length": Key(
         "float",
@@ -73,12 +120,18 @@ FRICTION = {
         low_open=True,
         units="sqrt(bubble_area)",
         doc="floor of the friction length S (a vertex's own Plateau border)",
+        role="accuracy",
     ),
 }
 
 FLOW = {
     "velocity": Key(
-        "float", 0.01, low=0.0, units="m/s (vertex), pixel/MCS (potts)", doc="imposed v0"
+        "float",
+        0.01,
+        low=0.0,
+        units="m/s (vertex), pixel/MCS (potts)",
+        doc="imposed v0",
+        role="physics",
     ),
 }
 
@@ -91,19 +144,37 @@ T1 = {
         high=0.5,
         units="sqrt(bubble_area)",
         doc="edges shorter than this undergo a T1",
+        role="accuracy",
     ),
-    "new_length_ratio": Key("float", 1.5, low=1.0, high=5.0, doc="epsilon'/epsilon after a T1"),
+    "new_length_ratio": Key(
+        "float", 1.5, low=1.0, high=5.0, doc="epsilon'/epsilon after a T1", role="accuracy"
+    ),
     "per_step": Key(
-        "str", "one", choices=("one", "all"), doc="one T1 per step (paper) or all non-adjacent"
+        "str",
+        "one",
+        choices=("one", "all"),
+        doc="one T1 per step (paper) or all non-adjacent",
+        role="accuracy",
     ),
 }
 
 RUN = {
     "duration": Key(
-        "float", 1.0, low=0.0, low_open=True, units="run.duration_unit", doc="length of the run"
+        "float",
+        1.0,
+        low=0.0,
+        low_open=True,
+        units="run.duration_unit",
+        doc="length of the run",
+        role="statistics",
     ),
     "transient": Key(
-        "float", 0.2, low=0.0, units="run.duration_unit", doc="excluded from the averages"
+        "float",
+        0.2,
+        low=0.0,
+        units="run.duration_unit",
+        doc="excluded from the averages",
+        role="accuracy",
     ),
     "duration_unit": Key(
         "str",
@@ -111,9 +182,12 @@ RUN = {
         choices=("model_time", "flow_length"),
         doc="model_time: s (vertex) or MCS (potts); flow_length: the time the flow takes to "
         "travel one small-bubble size sqrt(A), the same for both models",
+        role="statistics",
     ),
-    "samples": Key("int", 400, low=10, high=1_000_000, doc="trajectory rows over the run"),
-    "relax": Key("bool", True, doc="relax to equilibrium before the flow starts"),
+    "samples": Key(
+        "int", 400, low=10, high=1_000_000, doc="trajectory rows over the run", role="statistics"
+    ),
+    "relax": Key("bool", True, doc="relax to equilibrium before the flow starts", role="accuracy"),
 }
 
 # section name -> keys. Sections under "effects." are optional: absent means not simulated.
@@ -138,18 +212,30 @@ OPTIONAL_SECTIONS = {
 
 COMPARE = {
     "vertex_bracket": Key(
-        "pair", [0.01, 0.08], units="m/s", doc="first guesses of v0 around the vertex threshold"
+        "pair",
+        [0.01, 0.08],
+        units="m/s",
+        doc="first guesses of v0 around the vertex threshold",
+        role="speed",
     ),
     "potts_bracket": Key(
         "pair",
         [0.003, 0.03],
         units="pixel/MCS",
         doc="first guesses of v0 around the Potts threshold",
+        role="speed",
     ),
     "relative_precision": Key(
-        "float", 0.15, low=0.005, high=2.0, doc="bisect the threshold until (hi - lo)/lo < this"
+        "float",
+        0.15,
+        low=0.005,
+        high=2.0,
+        doc="bisect the threshold until (hi - lo)/lo < this",
+        role="accuracy",
     ),
-    "max_runs": Key("int", 14, low=2, high=200, doc="run budget of one threshold search"),
+    "max_runs": Key(
+        "int", 14, low=2, high=200, doc="run budget of one threshold search", role="accuracy"
+    ),
     "seeds_per_velocity": Key(
         "int",
         1,
@@ -161,6 +247,7 @@ COMPARE = {
             "near threshold; the deterministic vertex model runs once per v0 when the seed "
             "does not change the foam: a monodisperse hexagonal one)"
         ),
+        role="statistics",
     ),
     "velocity_factors": Key(
         "list",
@@ -168,9 +255,15 @@ COMPARE = {
         low=1.0,
         low_open=True,
         doc="v0 / v_threshold of the velocity-curve runs",
+        role="output",
     ),
     "area_ratios": Key(
-        "list", [8.0, 20.0], low=1.0, low_open=True, doc="LB area ratios of the size scan"
+        "list",
+        [8.0, 20.0],
+        low=1.0,
+        low_open=True,
+        doc="LB area ratios of the size scan",
+        role="output",
     ),
 }
 CORE_SECTIONS["compare"] = COMPARE

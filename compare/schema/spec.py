@@ -8,6 +8,16 @@ from typing import Any
 
 REQUIRED = object()  # sentinel default: the key must be given
 
+# What changing a key does, so that a user can tell a physical parameter from a numerical knob
+# (``foam keys`` prints these; every key of the schema has one, a test checks it).
+ROLES: dict[str, str] = {
+    "physics": "a property of the foam, the fluid or the drive: changing it changes the answer",
+    "accuracy": "a numerical or finite-size knob: results converge as it is refined, at a cost",
+    "statistics": "run length, samples and seeds: they set the statistical error, not the answer",
+    "speed": "changes how fast the answer comes, not what it is",
+    "output": "which measurements are made (curve points, scan sizes, event detection)",
+}
+
 
 class SceneError(ValueError):
     """A scene that cannot be run. The message names the key, the value and what is allowed."""
@@ -32,6 +42,9 @@ class Key:
         Units, written into the documentation.
     doc : str
         One line saying what the key means.
+    role : str
+        One of :data:`ROLES`: whether the key is physics, an accuracy knob, statistics, speed or
+        output. Written into the key reference (``foam keys``).
     """
 
     kind: str
@@ -43,6 +56,7 @@ class Key:
     choices: tuple[str, ...] = ()
     units: str = ""
     doc: str = ""
+    role: str = ""
 
     def allowed(self) -> str:
         """Human-readable description of the allowed values."""

@@ -12,6 +12,7 @@ VERTEX = {
         high=1.0,
         low_open=True,
         doc="dt as a fraction of the stability limit",
+        role="accuracy",
     ),
     "max_displacement": Key(
         "float",
@@ -21,6 +22,7 @@ VERTEX = {
         low_open=True,
         units="epsilon",
         doc="largest vertex move per step, as a fraction of epsilon",
+        role="accuracy",
     ),
     "relax_tolerance": Key(
         "float",
@@ -29,8 +31,11 @@ VERTEX = {
         low_open=True,
         units="gamma h",
         doc="relaxation stops below this force",
+        role="accuracy",
     ),
-    "relax_max_steps": Key("int", 200_000, low=1, doc="give up relaxing after this many steps"),
+    "relax_max_steps": Key(
+        "int", 200_000, low=1, doc="give up relaxing after this many steps", role="accuracy"
+    ),
     "dt_max": Key(
         "float",
         0.05,
@@ -38,5 +43,6 @@ VERTEX = {
         low_open=True,
         units="sqrt(bubble_area) / U (reduced time)",
         doc="upper bound of the time step (bounds it when the foam is at rest)",
+        role="accuracy",
     ),
 }
