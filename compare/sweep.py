@@ -474,9 +474,9 @@ def run_many(
             else:
                 failures.append(RunFailure(spec.key, spec.model, spec.scene.source, value, detail))
                 stats.failed += 1
-            bar.update(1)
             v0 = spec.scene["effects.flow.velocity"] if spec.scene.has("effects.flow") else 0.0
             bar.set_postfix(cached=stats.cached, failed=stats.failed, v0=v0, refresh=False)
+            bar.update(1)  # redraws with the postfix just set
     if failures:
         raise SweepError(failures, stats)
     return SweepResults((copy.deepcopy(done[spec.key]) for spec in specs), stats)
