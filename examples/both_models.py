@@ -11,6 +11,7 @@
 
 # %%
 import os
+from pathlib import Path
 
 import pandas as pd
 
@@ -19,6 +20,8 @@ from compare.scene import load_scene
 from compare.sweep import default_cache_dir
 
 QUICK = os.environ.get("FOAMFLOW_QUICK") == "1"
+OUT = Path(os.environ.get("FOAMFLOW_EXAMPLES_OUT", "results/examples"))
+OUT.mkdir(parents=True, exist_ok=True)
 coarse = [
     "compare.relative_precision=0.5",
     "compare.max_runs=6",
@@ -46,10 +49,11 @@ for model, units in (("vertex", "m/s"), ("potts", "pixel/MCS")):
         }
     )
 table = pd.DataFrame(rows)
+table.to_csv(OUT / "thresholds.csv", index=False)
 print(table.to_string(index=False, float_format=lambda x: f"{x:.3g}"))
 
 # %% The runs behind one threshold: plug flow below the bracket, migration above it.
 evidence = pd.DataFrame(
     {"v0": [r.v0 for r in result.runs], "migrating": [r.migrating for r in result.runs]}
 ).sort_values("v0")
-print(f"\n{model} runs:\n{evidence.to_string(index=False)}")
+print(f"\n{model} runs:\n{evidence.to_string(index=False, float_format=lambda x: f'{x:.3g}')}")
