@@ -59,9 +59,7 @@ def escape_plain_text_bars(app, what, name, obj, options, lines: list[str]) -> N
             continue  # inside a math block (its content is indented under the directive)
         math_indent = None
         if line.lstrip().startswith(".. math::"):
-            math_indent = indent
-            if line.strip() != ".. math::":
-                continue  # a one-line math directive: ".. math:: |v| = ..."
+            math_indent = indent  # its argument (".. math:: |v| = ...") is LaTeX too
             continue
         lines[i] = _escape_bars(line)
 
