@@ -54,7 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--quick", action="store_true", help="a coarse version (fewer, shorter runs)"
     )
     add_sweep_arguments(compare)
-    threshold = commands.add_parser("threshold", help="bracket and bisect one model's threshold")
+    threshold = commands.add_parser(
+        "threshold", help="measure one model's threshold: p(v0) = 1/2 with its 95 % interval"
+    )
     _scene_args(threshold)
     threshold.add_argument("--model", choices=("vertex", "potts"), default="vertex")
     add_sweep_arguments(threshold)
@@ -66,6 +68,21 @@ def build_parser() -> argparse.ArgumentParser:
         "--show", metavar="NAME", help="print one scene resolved with its defaults (TOML)"
     )
     _add_keys_command(commands)
+    study = commands.add_parser(
+        "study", help="long studies: box (threshold and velocity against box size)"
+    )
+    study.add_argument("kind", choices=("box",), help="which study")
+    _scene_args(study)
+    study.add_argument("--model", choices=("vertex", "potts"), default="vertex")
+    study.add_argument(
+        "--boxes", default="24x14,36x20,48x28", help="the ladder, NXxNY,... smallest first"
+    )
+    study.add_argument(
+        "--fixed-pressure",
+        action="store_true",
+        help="keep P0 (default: scale it with the box length)",
+    )
+    add_sweep_arguments(study)
     return parser
 
 
@@ -187,9 +204,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 # What --quick changes: half the box, a coarser lattice, shorter runs, a coarser threshold and
 # fewer velocity-curve points. Kept in one place so the report can say what a quick comparison was.
 QUICK_SETTINGS = (
-    "compare.relative_precision=0.5",
-    "compare.max_runs=6",
-    "compare.velocity_factors=[1.5, 2.5, 4.0]",
+    "compare.relative_precision=0.3",
+    "compare.max_runs=12",
+    "compare.seeds_per_velocity=2",
+    "compare.velocity_factors=[1.4, 2.0, 2.8, 4.0]",
     "run.duration=10.0",
     "run.transient=2.5",
     "potts.pixels_per_bubble=49",
@@ -198,8 +216,8 @@ QUICK_SETTINGS = (
 
 def quick_overrides(scene) -> list[str]:
     """Overrides that make ``scene`` a coarse comparison (about 2 minutes on 2 cores)."""
-    nx = max(8, scene["foam.nx"] // 2)
-    ny = max(6, scene["foam.ny"] // 2)
+    nx = max(12, scene["foam.nx"] // 2)
+    ny = max(8, scene["foam.ny"] // 2)
     if scene["foam.kind"] == "hexagonal":
         ny += ny % 2
     out = [f"foam.nx={nx}", f"foam.ny={ny}", *QUICK_SETTINGS]
@@ -208,8 +226,8 @@ def quick_overrides(scene) -> list[str]:
         # 1 m/s: it spans half the box across); the size scan takes it and half of it.
         ratio = min(scene["large_bubble.area_ratio"], nx * ny / 16)
         out.append(f"large_bubble.area_ratio={ratio}")
-        # An LB of 3 did not migrate up to 1.92 m/s in the 12 x 8 box: scan 2/3 of it, at least 4.
-        out.append(f"compare.area_ratios={[max(4.0, 2 * ratio / 3), ratio]}")
+        # One size: an exponent needs 4 sizes over 3x in D/d, far beyond a quick comparison.
+        out.append(f"compare.area_ratios={[ratio]}")
     if scene["run.duration_unit"] == "model_time":
         out = [o for o in out if not o.startswith("run.")]
     return out
@@ -343,6 +361,42 @@ def cmd_keys(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_study(args: argparse.Namespace) -> int:
+    import shlex
+
+    from .outputs import atomic_directory, write_json
+    from .scene import load_scene
+    from .studies import box_convergence, parse_boxes
+
+    scene = load_scene(args.scene, _overrides(args))
+    boxes = parse_boxes(args.boxes)
+    name = Path(args.scene).stem
+    out = args.out or Path("results") / f"study-box-{name}-{args.model}"
+    with atomic_directory(out, force=args.force) as work:
+        study = box_convergence(
+            scene, args.model, boxes, _sweep_options(args), not args.fixed_pressure
+        )
+        study.table.to_csv(work / "box_convergence.csv", index=False)
+        write_json(
+            work / "box_convergence.json",
+            {
+                "model": args.model,
+                "command": "foam " + shlex.join(sys.argv[1:]),
+                "scene_hash": scene.content_hash(),
+                "seed": scene["foam.seed"],
+                **study.to_dict(),
+                "scene": scene.to_dict(),
+            },
+        )
+    columns = ["nx", "ny", "v_threshold", "relative_uncertainty", "lb_relative_velocity"]
+    print(study.table[columns + ["converged"]].to_string(index=False))
+    print(
+        f"smallest converged box: {study.smallest_converged or 'none in the ladder'}; "
+        f"{study.cpu_seconds:.0f} CPU s; {out}/box_convergence.csv"
+    )
+    return 0
+
+
 COMMANDS = {
     "run": cmd_run,
     "compare": cmd_compare,
@@ -350,6 +404,7 @@ COMMANDS = {
     "bench": cmd_bench,
     "scenes": cmd_scenes,
     "keys": cmd_keys,
+    "study": cmd_study,
 }
 
 

@@ -297,7 +297,7 @@ def fit_migration_probability(
         log_width_upper=width_upper,
         deviance=deviance,
         p_value=p_value,
-        separated=_separated(log_v, runs, hits),
+        separated=bool(_separated(log_v, runs, hits)),
         reason=reason,
         **common,
     )
