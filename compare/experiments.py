@@ -194,7 +194,7 @@ def majority(runs: list[RunEvidence]) -> RunEvidence:
     )
 
 
-# The reference points the first bracket is scaled from (docs/physics-findings.md, item 15):
+# The reference points the first bracket is scaled from (docs/physics-findings.md, item 16):
 # vertex, the 24 x 14 paper foam (gamma = 0.025 N/m, lambda = 10, h = 1 mm, bubbles of 1e-5 m^2,
 # LB of 20 areas, D/d = 2.71) migrates from about 0.03 m/s; Potts, the same foam at 100 pixels
 # per bubble, T = 1, order 4, from about 0.011 pixel/MCS.
