@@ -65,14 +65,32 @@ def test_migration_needs_displacement_and_recurring_lb_t1s():
 
 
 def test_block_stderr_of_a_noisy_drift_matches_its_noise():
+    """The block standard error is the spread of the velocity estimate, over many realisations.
+
+    The LB does a random walk with drift 0.2 and unit steps over T = 3999 samples, so the window
+    velocity has standard deviation 1/sqrt(T). With 8 blocks the block estimate s^2 of its
+    variance is unbiased with a relative scatter sqrt(2/7) = 0.53 per realisation; over 1000
+    realisations the mean of s^2 T is 1 within 0.017 (one sigma), so the tolerance 0.07 is four
+    sigma, and a stderr off by 7 % (s^2 by 14 %: n - 1 blocks in place of n) fails. The
+    velocity estimates themselves scatter by 1/sqrt(T) within 1/sqrt(2 * 1000) = 2.2 % (one
+    sigma; tolerance 0.09) and, normalised by their stderr, are Student-t distributed with 7
+    degrees of freedom: 64.9 % of them lie within one stderr of the drift (binomial sigma
+    1.5 %; tolerance 0.06).
+    """
     rng = np.random.default_rng(3)
+    realisations = 1000
     time = np.arange(0.0, 4000.0)
-    steps = 0.2 + rng.normal(0.0, 1.0, time.size - 1)
-    lb_x = np.concatenate([[0.0], np.cumsum(steps)])
-    stats = measure_window(_run(lb_x, time, 0.2), transient=0.0)
-    # Velocity of a random walk with unit steps over T: stderr = 1/sqrt(T).
-    assert stats.lb_velocity_stderr == pytest.approx(1 / np.sqrt(time[-1]), rel=0.6)
-    assert abs(stats.lb_relative_velocity) < 4 / np.sqrt(time[-1])
+    span = time[-1]
+    velocities, stderrs = np.empty(realisations), np.empty(realisations)
+    walks = np.cumsum(0.2 + rng.normal(0.0, 1.0, (realisations, time.size - 1)), axis=1)
+    for k, walk in enumerate(walks):
+        stats = measure_window(_run(np.concatenate([[0.0], walk]), time, 0.2), transient=0.0)
+        velocities[k], stderrs[k] = stats.lb_velocity, stats.lb_velocity_stderr
+    assert np.mean(stderrs**2) * span == pytest.approx(1.0, abs=0.07)
+    assert np.std(velocities, ddof=1) * np.sqrt(span) == pytest.approx(1.0, abs=0.09)
+    assert abs(np.mean(velocities) - 0.2) < 4 / np.sqrt(span * realisations)
+    covered = np.mean(np.abs(velocities - 0.2) < stderrs)
+    assert covered == pytest.approx(0.649, abs=0.06)
 
 
 def test_too_short_window_is_an_error():

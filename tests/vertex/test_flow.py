@@ -57,18 +57,26 @@ def _window(mesh, v0, safety=0.5, lengths=8.0):
 
 
 def test_walk_is_a_connected_loop_wrapping_once_in_y():
+    """L on an 8 x 6 honeycomb: a simple loop of edges that climbs the box once, not across it.
+
+    Walking up the honeycomb along x = const takes one vertical and one slanted film per row of
+    hexagons: 2 ny = 12 distinct vertices, each step rising, the net x step zero, and every
+    vertex within half a hexagon width (sqrt(3) a / 2) of x_L.
+    """
     mesh = honeycomb(8, 6)
     line = walk_line(mesh, 5.0)
     vectors = half_edge_vectors(mesh)
-    heads = mesh.half_edge_tail() ^ 0
-    rise = 0.0
+    assert len(line) == 2 * 6 and np.unique(line).size == len(line)
+    travel = np.zeros(2)
     for a, b in zip(line, np.roll(line, -1), strict=True):
         steps = [h for h in mesh.vertex_half_edges[a] if mesh.half_edge_tail()[h ^ 1] == b]
-        assert steps, f"L vertices {a} and {b} are not joined by an edge"
-        rise += vectors[steps[0], 1]
-    assert rise == pytest.approx(mesh.box[1], rel=1e-12)
-    assert np.all(np.abs(mesh.positions[line, 0] - 5.0) < 1.0)
-    assert heads.size
+        assert len(steps) == 1, f"L vertices {a} and {b} are not joined by one edge"
+        assert vectors[steps[0], 1] > 0.0, "L climbs at every step"
+        travel += vectors[steps[0]]
+    assert travel[1] == pytest.approx(mesh.box[1], rel=1e-12)
+    assert abs(travel[0]) < 1e-12 * mesh.box[0]
+    half_width = 0.5 * np.sqrt(3.0) * np.sqrt(2.0 / (3.0 * np.sqrt(3.0)))
+    assert np.all(np.abs(mesh.positions[line, 0] - 5.0) <= half_width + 1e-12)
 
 
 def test_plug_flow_below_threshold(foam_with_lb):

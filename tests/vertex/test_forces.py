@@ -1,10 +1,12 @@
 """Forces are minus the gradient of E; the numba kernels equal the NumPy terms."""
 
 import numpy as np
+import pytest
 
 from vertex import kernels
 from vertex.forces import GasPressure, LineTension, total_energy, total_force
 from vertex.geometry import Geometry, Workspace, face_first_half_edges
+from vertex.integrate import T1Settings, relax
 
 from .conftest import honeycomb, perturbed, voronoi_foam
 
@@ -66,10 +68,56 @@ def test_areas_tile_the_box_with_bubbles_wider_than_half_of_it():
     assert abs(areas.sum() - mesh.box.prod()) < 1e-12 * mesh.box.prod()
 
 
+def _stretched(mesh, factors):
+    """A copy with positions and box scaled by ``factors`` (x, y): an affine deformation."""
+    out = mesh.copy()
+    out.positions = out.positions * np.asarray(factors)
+    out.box = out.box * np.asarray(factors)
+    return out
+
+
+def _box_pressures(terms, mesh, step=1e-6):
+    """-dE/d|box| under isotropic, x-only and y-only affine stretches (central differences)."""
+    area = mesh.box.prod()
+    out = []
+    for direction in ((1.0, 1.0), (1.0, 0.0), (0.0, 1.0)):
+        up = _stretched(mesh, 1.0 + step * np.array(direction))
+        down = _stretched(mesh, 1.0 - step * np.array(direction))
+        d_area = up.box.prod() - down.box.prod()
+        out.append(-(total_energy(terms, up) - total_energy(terms, down)) / d_area)
+    assert area > 0
+    return np.array(out)
+
+
 def test_hexagon_edge_and_virial():
-    # physics-notes section 4: edge sqrt(2A/(3 sqrt 3)) = 0.62040; 2D virial
-    # sum_k (P_k - P_ext) A_k = L_total / 2 holds for the relaxed foam with line tension 1.
+    """physics-notes section 4: edge sqrt(2A/(3 sqrt 3)) = 0.62040; the 2D virial relation.
+
+    The virial: sum_k (P_k - P_ext) A_k = L_total / 2 (line tension 1), P_ext the pressure the
+    box must exert to hold the foam. P_ext is measured independently of the pressures P_k, as
+    -dE/d|box| under an affine dilation (central difference, error ~ step^2 ~ 1e-12 relative;
+    rounding of E ~ 1e-16 E / 1e-6 gives 1e-10 of E / |box|, hence the 1e-7 tolerance). At
+    mechanical equilibrium the non-affine relaxation adds nothing at first order, so it is the
+    box pressure. The honeycomb's hexagonal symmetry also makes its stress isotropic: a stretch
+    along x or along y alone costs the same energy per unit of box area.
+    """
     mesh = honeycomb(4, 4)
     geom = Geometry.from_mesh(mesh)
     assert np.allclose(geom.edge_lengths, 0.6204032394, atol=1e-9)
     assert abs(geom.edge_lengths.sum() / mesh.n_bubbles - 1.86121) < 1e-5
+    relaxed = voronoi_foam(30, seed=2)
+    report = relax(relaxed, face_first_half_edges(relaxed), TERMS, 1e-8, t1=T1Settings())
+    assert report.converged
+    for foam in (mesh, relaxed):
+        geom = Geometry.from_mesh(foam)
+        pressures = TERMS[1].pressures(foam, geom)
+        isotropic, along_x, along_y = _box_pressures(TERMS, foam)
+        virial = np.sum((pressures - isotropic) * geom.areas)
+        half_length = 0.5 * TERMS[0].line_tension * geom.edge_lengths.sum()
+        assert virial == pytest.approx(half_length, rel=1e-7)
+    # Honeycomb: isotropic stress, P_ext = P0 - L_total / (2 |box|) exactly (all P_k = P0).
+    isotropic, along_x, along_y = _box_pressures(TERMS, mesh)
+    assert along_x == pytest.approx(along_y, rel=1e-7)
+    expected = TERMS[1].gas_modulus - Geometry.from_mesh(mesh).edge_lengths.sum() / (
+        2 * mesh.box.prod()
+    )
+    assert isotropic == pytest.approx(expected, rel=1e-7)
