@@ -326,12 +326,22 @@ def test_bad_channel_keys_exit_2_naming_the_key(tmp_path, capsys, override, key)
     assert not out.exists()
 
 
-def _channel_relative_motion(v0, settle, window):
-    """LB velocity relative to the foam in blocks, LB neighbour changes, foam velocity.
+def _channel_relative_motion(v0, settle, window, seed=1):
+    """LB velocity relative to the foam in 8 blocks, LB neighbour changes, and the flow.
 
     The stiffer area term (lambda = 5) matters here: at lambda = 1 the seeds at the back wall
     inflate too slowly above v0 ~ 0.05 and the injection saturates (441 MCS waited in 800 at
     v0 = 0.08, foam at 0.037), and the foam takes > 1000 MCS to build the pressure that pushes it.
+
+    Returns
+    -------
+    dict
+        ``velocity`` (block velocities of lb_x - mean_foam_x, shape (8,)), ``changes`` (LB
+        neighbour changes in the window), ``foam_velocity`` (mean small-bubble velocity over the
+        window), ``injected_flux`` (nucleations x A_n / (W x window): the imposed v0 if the
+        inlet keeps up), ``outflow``, ``inflow`` (removal and nucleation rates x the mean area
+        of a bubble in the middle / W), ``deferred`` (nucleations that had to wait),
+        ``flux_resolution`` (A_n / (W window): one nucleation more or less).
     """
     foam = merge_bubbles(hexagonal_foam(30, 6, 60.0), (0.25 * 249, 0.5 * 43), 7)
     walled, origin = add_walls(foam, WALL)
@@ -345,7 +355,7 @@ def _channel_relative_motion(v0, settle, window):
         large_bubble=lb,
         channel=ChannelParameters(WALL),
     )
-    model = PottsModel(labels, parameters, seed=1)
+    model = PottsModel(labels, parameters, seed=seed)
     model.run(settle, sample_every=None)
     samples = [model.sample(), *model.run(window, sample_every=10)]
     relative = np.array([s["lb_x"] - s["mean_foam_x"] for s in samples])
@@ -357,26 +367,58 @@ def _channel_relative_motion(v0, settle, window):
     changes = [
         c for c in model.confirmed_changes() if lb in (c.bubble_a, c.bubble_b) and c.time > time[0]
     ]
-    foam_velocity = (samples[-1]["mean_foam_x"] - samples[0]["mean_foam_x"]) / window
     assert np.isnan(samples[-1]["lb_exit_time"])  # the window ended before the outlet
-    return velocity, len(changes), foam_velocity
+    flow = model.channel_flow
+    first, last = samples[0], samples[-1]
+    middle_area = np.nanmean([s["middle_area_mean"] for s in samples])
+    return {
+        "velocity": velocity,
+        "changes": len(changes),
+        "foam_velocity": (last["mean_foam_x"] - first["mean_foam_x"]) / window,
+        "injected_flux": (last["nucleations"] - first["nucleations"])
+        * flow.nucleation_area
+        / (flow.width * window),
+        "outflow": (last["removals"] - first["removals"]) * middle_area / (flow.width * window),
+        "inflow": (last["nucleations"] - first["nucleations"])
+        * middle_area
+        / (flow.width * window),
+        "deferred": last["deferred"] - first["deferred"],
+        "flux_resolution": flow.nucleation_area / (flow.width * window),
+    }
 
 
 @pytest.mark.validate
 def test_channel_plug_flow_below_threshold_and_migration_above():
-    # Acceptance 8 in the channel (30 x 6 bubbles of 60 pixels, LB = 7, T = 1, lambda = 5).
-    # Measured: v0 = 0.005: foam 0.0043, LB - foam 0.0003, one LB neighbour change;
-    # v0 = 0.08: foam 0.055 (compressed by P ~ 84 J/pixel), LB - foam 0.036, 22 changes.
-    # Below threshold the LB is not exempt from thermal swaps at T = 1: over seeds 1-6 the window
-    # held 0 or 1 LB neighbour change (three seeds each, with the random stream of the first
-    # release and with the present one alike), never a recurring sequence. Plug flow is "no
-    # recurring change" (at most one) here; above threshold there are 10 or more.
-    velocity, changes, foam_velocity = _channel_relative_motion(0.005, 1000, 2000)
-    error = velocity.std(ddof=1) / np.sqrt(velocity.size)
-    assert foam_velocity == pytest.approx(0.005, rel=0.25)
-    assert abs(velocity.mean()) < 3 * error and changes <= 1
-    velocity, changes, foam_velocity = _channel_relative_motion(0.08, 300, 800)
-    error = velocity.std(ddof=1) / np.sqrt(velocity.size)
-    assert foam_velocity == pytest.approx(0.08, rel=0.4)
-    assert velocity.mean() > 3 * error and velocity.mean() > 0.2 * foam_velocity
-    assert changes >= 10
+    """Acceptance 8 in the channel (30 x 6 bubbles of 60 pixels, LB = 7, T = 1, lambda = 5).
+
+    The flux: the inlet injects v0 W of area per MCS (within one nucleation over the window,
+    ``flux_resolution``, and none deferred). The foam moves slower than v0 (measured 0.055 at
+    v0 = 0.08, 31 % less) for two reasons the test checks: its bubbles are compressed (a / A_n
+    = 0.90 in the middle, P ~ 84 J/pixel) and, 300 MCS after the start, the channel still
+    fills (47 nucleations against 34 removals in the window). So the foam velocity must lie
+    between the outflow and the inflow of bubbles of the middle area (bubble balance, 3 %
+    for the sampling of the middle area as in test_middle_velocity_matches_the_bubble_flux).
+
+    The LB relative to the foam (8 block velocities; error = their scatter / sqrt(8)):
+    below threshold (v0 = 0.005) zero within 3 errors with at most one neighbour change (at
+    T = 1 the LB is not exempt from thermal swaps: over seeds 1-6 the window held 0 or 1, never
+    a recurring sequence); above (v0 = 0.08, seeds 1 and 2) positive by more than 4 errors,
+    with 10 or more changes, and between 0.2 and 1.6 times the foam velocity. The ceiling is
+    the paper's cycle: the LB's excess velocity is v0 D/d right after its T1 and decays over the
+    cycle, so its mean relative velocity is c v0 (D/d) f with c, f <= 1 (D/d = 1.60 for an LB
+    of 7). Measured: 0.44 and 0.38 times the foam velocity (seeds 1, 2), 0.06 +- 0.06 below.
+    """
+    below = _channel_relative_motion(0.005, 1000, 2000)
+    error = below["velocity"].std(ddof=1) / np.sqrt(below["velocity"].size)
+    assert abs(below["injected_flux"] - 0.005) <= below["flux_resolution"]
+    assert abs(below["velocity"].mean()) < 3 * error and below["changes"] <= 1
+    for seed in (1, 2):
+        above = _channel_relative_motion(0.08, 300, 800, seed)
+        assert above["deferred"] == 0
+        assert abs(above["injected_flux"] - 0.08) <= above["flux_resolution"]
+        assert 0.97 * above["outflow"] <= above["foam_velocity"] <= 1.03 * above["inflow"]
+        velocity = above["velocity"].mean()
+        error = above["velocity"].std(ddof=1) / np.sqrt(above["velocity"].size)
+        assert velocity > 4 * error
+        assert 0.2 * above["foam_velocity"] < velocity < 1.6 * above["foam_velocity"], velocity
+        assert above["changes"] >= 10
