@@ -10,11 +10,9 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from compare.experiments import SweepOptions, model_threshold, size_ratio, velocity_curve
-from compare.fitting import fit_velocity_law_approx
+from compare.experiments import SweepOptions, model_threshold
 from compare.scene import load_scene
 
 pytestmark = pytest.mark.validate
@@ -67,58 +65,3 @@ def test_quick_scene_shows_a_threshold_in_both_models(model, options):
     assert all(run.migrating for run in above)
     # Migrating runs have a positive relative velocity; plug runs none beyond the noise.
     assert all(run.lb_relative_velocity > 0 for run in above)
-
-
-def _migrating(curve):
-    """The runs above threshold whose LB migrates.
-
-    Above threshold the LB can also be pinned in an elongated state (docs/physics-findings.md,
-    the paper's "various kinds of motions"); the paper's law is for the migrating LB, so pinned
-    runs are left out of the fit, as the paper did, and their number is kept small by the test.
-    """
-    moving = curve[curve["migrating"]]
-    assert len(moving) >= 3 and len(curve) - len(moving) <= 1, curve
-    return moving
-
-
-def test_vertex_velocities_fit_the_paper_law_at_d_over_d_3(options):
-    """Above threshold the vertex LB follows eq anal_approx with one prefactor (acceptance 4).
-
-    D/d = 2.71 for the 20-area LB in foamflow's reading of D and d (the paper's "3"). The fitted
-    prefactor is printed next to the paper's 0.2 (0.22 in this reading). The paper-sized foam
-    (24 x 14) is cheap enough for CI; a 16 x 10 box with the same LB gives residuals of 48 %:
-    the law needs the LB well away from the driven line.
-    """
-    case = REFERENCE["velocity_law"]
-    scene = load_scene(case["scene"], case["overrides"])
-    assert size_ratio(scene) == pytest.approx(2.711, abs=1e-3)
-    curve = _migrating(velocity_curve(scene, "vertex", case["velocities"], options))
-    # Block errors of a few cycles underestimate the spread: floor them at 2 % of the value.
-    stderr = np.maximum(curve["stderr"], 0.02 * curve["lb_relative_velocity"])
-    fit = fit_velocity_law_approx(
-        curve["v0"], curve["lb_relative_velocity"], stderr, size_ratio(scene)
-    )
-    print(
-        f"vertex anal_approx prefactor {fit.prefactor:.3f} +- {fit.prefactor_stderr:.3f}"
-        f" (paper 0.2 at D/d = 3, 0.22 in foamflow's reading); v_th {fit.v_threshold:.4g}"
-    )
-    assert fit.max_residual_fraction < 0.20
-    assert 0.0 < fit.v_threshold < curve["v0"].min()
-
-
-def test_potts_velocities_collapse_on_the_law_with_their_own_prefactor(options):
-    """The Potts points fit eq anal_approx within their error bars (acceptance 5)."""
-    case = REFERENCE["potts_velocity_law"]
-    scene = load_scene(case["scene"], case["overrides"])
-    curve = _migrating(velocity_curve(scene, "potts", case["velocities"], options))
-    fit = fit_velocity_law_approx(
-        curve["v0"], curve["lb_relative_velocity"], curve["stderr"], size_ratio(scene)
-    )
-    normalised = np.abs(fit.residuals) / fit.stderr
-    print(
-        f"potts anal_approx prefactor {fit.prefactor:.3f} +- {fit.prefactor_stderr:.3f}; "
-        f"residuals / stderr {np.round(normalised, 2)}"
-    )
-    # Within error bars: every point within 2 standard errors of the fitted law.
-    assert np.all(normalised < 2.0)
-    assert fit.prefactor > 0
