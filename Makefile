@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test validate mutation lint bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,18 @@ test: $(STAMP)
 	$(BIN)/ruff check --no-cache .
 	$(BIN)/ruff format --check --no-cache .
 	$(BIN)/python -m pytest -q
+
+# The physics validations at full size: the FOAMFLOW_VALIDATE=full branches of the tests that
+# have one (paper-sized foams, more velocities); CPU time in README.md, section Tests.
+VALIDATE_TESTS := tests/vertex/test_threshold_validation.py tests/potts/test_flow.py \
+	tests/compare/test_velocity_laws.py
+
+validate: $(STAMP)
+	FOAMFLOW_VALIDATE=full $(BIN)/python -m pytest -q -m validate $(VALIDATE_TESTS)
+
+# Five deliberate bugs, one at a time, against the model-level tests (README.md, section Tests).
+mutation: $(STAMP)
+	$(BIN)/python benchmarks/mutation_check.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check --no-cache .

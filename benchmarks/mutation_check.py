@@ -11,7 +11,8 @@ package at interpreter start-up (a ``sitecustomize`` module in a temporary folde
 ``PYTHONPATH``, switched on by ``FOAMFLOW_MUTATION``), so it also reaches the worker processes a
 sweep spawns. No source file is edited: the working tree is never left mutated, whatever
 happens to the run. First the same tests run unmutated and must pass, otherwise a failure would
-prove nothing. A bug is *caught* when at least one test fails (an error or a time-out counts).
+prove nothing. A bug is *caught* when at least one test fails (an error or a time-out counts);
+each mutated run stops at its first failure (``-x``), so the table names that test.
 
 The bugs, each a plausible slip in one line:
 
@@ -35,10 +36,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# The model-level tests every mutation runs against (cheap ones: about a minute of CPU each).
+# The model-level tests every mutation runs against (about 75 s of CPU unmutated), the smallest
+# first: a broken model can be slow (a relaxation that never converges runs its 200 000 steps).
 TESTS = [
-    "tests/vertex/test_flow.py",
     "tests/vertex/test_relax.py",
+    "tests/vertex/test_flow.py",
     "tests/vertex/test_threshold_validation.py",
     "tests/potts/test_physics.py",
     "tests/potts/test_flow.py",
@@ -126,7 +128,10 @@ def run_tests(bug: str, tests: list[str], timeout: float) -> dict:
             [folder, str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]
         )
         env["FOAMFLOW_MUTATION"] = bug
-        command = [sys.executable, "-m", "pytest", "-q", "-rfE", "-p", "no:cacheprovider"]
+        # -x: one failing test is enough to catch a bug, and a broken model can be slow.
+        command = [sys.executable, "-m", "pytest", "-q", "-x", "-rfE", "-p", "no:cacheprovider"]
+        if not bug:
+            command.remove("-x")
         start_wall, start_cpu = time.time(), _children_cpu()
         try:
             done = subprocess.run(
@@ -163,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("bugs", nargs="*", help=f"a subset of {', '.join(BUGS)}")
     parser.add_argument("--list", action="store_true", help="list the bugs and tests, then stop")
-    parser.add_argument("--timeout", type=float, default=1800.0, help="seconds per run")
+    parser.add_argument("--timeout", type=float, default=900.0, help="seconds per run")
     parser.add_argument("--skip-baseline", action="store_true", help="do not run unmutated")
     args = parser.parse_args(argv)
     unknown = [bug for bug in args.bugs if bug not in BUGS]
@@ -190,15 +195,13 @@ def main(argv: list[str] | None = None) -> int:
             f"({result['cpu']:.0f} s CPU)",
             flush=True,
         )
-    print("\n| bug | caught | failing tests |\n|---|---|---|")
+    print("\n| bug | caught | first failing test | CPU s |\n|---|---|---|---|")
     for bug, result in rows:
-        names = ", ".join(f"`{name.split('::')[-1]}`" for name in result["failed"][:4])
-        more = len(result["failed"]) - 4
-        names += f" and {more} more" if more > 0 else ""
+        names = ", ".join(f"`{name.split('::')[-1]}`" for name in result["failed"])
         if result["status"] == "timeout":
             names = f"timed out after {args.timeout:.0f} s; {names}"
         verdict = "yes" if result["status"] != 0 else "**no**"
-        print(f"| {BUGS[bug]} | {verdict} | {names or '-'} |")
+        print(f"| {BUGS[bug]} | {verdict} | {names or '-'} | {result['cpu']:.0f} |")
     return 0 if all(result["status"] != 0 for _, result in rows) else 1
 
 
