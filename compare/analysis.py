@@ -8,10 +8,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 
 from .result import ModelRun
 
-__all__ = ["WindowStats", "measure_window", "MIGRATION_DISPLACEMENT", "MIGRATION_T1S"]
+__all__ = ["WindowStats", "measure_window", "net_t1s", "MIGRATION_DISPLACEMENT", "MIGRATION_T1S"]
 
 # A run migrates when, inside the measurement window, the LB gains at least this many small-bubble
 # sizes on the foam AND takes part in at least MIGRATION_T1S T1s. Plug flow also shows an elastic
@@ -43,7 +44,11 @@ class WindowStats:
     lb_relative_displacement : float
         LB displacement relative to the flow over the window [length].
     t1_in_window, t1_lb_in_window : int
-        T1 events (all, and involving the LB) inside the window.
+        Net T1 events (all, and involving the LB) inside the window: a T1 undone by a
+        flip-back (the model's ``undoes`` column) and the flip-back itself are not counted.
+    t1_in_window_raw, t1_lb_in_window_raw : int
+        The same, counting every T1 (equal to the net counts when the model has no
+        ``undoes`` column, as the Potts model).
     migrating : bool
         The LB keeps moving relative to the foam with recurring LB T1s.
     """
@@ -58,6 +63,8 @@ class WindowStats:
     t1_in_window: int
     t1_lb_in_window: int
     migrating: bool
+    t1_in_window_raw: int = 0
+    t1_lb_in_window_raw: int = 0
 
 
 def _block_velocities(time: np.ndarray, position: np.ndarray, n_blocks: int) -> np.ndarray:
@@ -106,8 +113,10 @@ def measure_window(run: ModelRun, transient: float) -> WindowStats:
         v0 = float(window["mean_foam_vx"].mean())
     relative_displacement = (lb_x[-1] - lb_x[0]) - v0 * span
     events = run.t1_events
-    in_window = (events["time"] >= time[0]) & (events["time"] <= time[-1])
-    t1_lb = int(events.loc[in_window, "involves_lb"].astype(bool).sum())
+    in_window = ((events["time"] >= time[0]) & (events["time"] <= time[-1])).to_numpy()
+    involves_lb = events["involves_lb"].astype(bool).to_numpy()
+    net = in_window & net_t1s(events)
+    t1_lb = int((net & involves_lb).sum())
     migrating = bool(
         relative_displacement > MIGRATION_DISPLACEMENT * run.length_scale and t1_lb >= MIGRATION_T1S
     )
@@ -119,7 +128,30 @@ def measure_window(run: ModelRun, transient: float) -> WindowStats:
         lb_relative_velocity=float(lb_velocity - v0),
         mean_foam_velocity=float(window["mean_foam_vx"].mean()),
         lb_relative_displacement=float(relative_displacement),
-        t1_in_window=int(in_window.sum()),
+        t1_in_window=int(net.sum()),
         t1_lb_in_window=t1_lb,
         migrating=migrating,
+        t1_in_window_raw=int(in_window.sum()),
+        t1_lb_in_window_raw=int((in_window & involves_lb).sum()),
     )
+
+
+def net_t1s(events: pd.DataFrame) -> np.ndarray:
+    """Which rows of a T1 table are net topological changes, bool shape (N,).
+
+    A row ``j`` with ``undoes = i >= 0`` is a flip-back of row ``i``; pairs cancel in time order
+    (``j`` and ``i`` both drop out unless ``i`` was already cancelled by an earlier pair: a chain
+    A, B, C of undos leaves C, one net change). Without an ``undoes`` column (the Potts model)
+    every row counts.
+    """
+    net = np.ones(len(events), dtype=bool)
+    if "undoes" not in events.columns:
+        return net
+    undoes = events["undoes"].to_numpy(dtype=np.int64)
+    for j in np.flatnonzero(undoes >= 0):
+        i = undoes[j]
+        if not 0 <= i < j:
+            raise ValueError(f"t1_events row {j} undoes row {i}: must be an earlier row")
+        if net[i]:
+            net[i] = net[j] = False
+    return net

@@ -174,6 +174,8 @@ def run(
         "t1_lb": int(events["involves_lb"].astype(bool).sum()),
         "t1_in_window": stats.t1_in_window,
         "t1_lb_in_window": stats.t1_lb_in_window,
+        "t1_in_window_raw": stats.t1_in_window_raw,
+        "t1_lb_in_window_raw": stats.t1_lb_in_window_raw,
         "steps": int(model_run.steps),
         "wall_seconds": wall,
         "notes": list(model_run.notes),

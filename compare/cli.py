@@ -112,6 +112,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         f" {s['units'].get('velocity', '')}, {'migrating' if s['migrating'] else 'plug flow'}, "
         f"{s['t1_total']} T1 ({s['t1_lb']} with the LB), {s['wall_seconds']:.1f} s"
     )
+    if s.get("t1_flip_backs"):
+        print(f"{s['t1_flip_backs']} of the T1s flip straight back (docs/t1-flip-backs.md)")
     print(f"outputs in {out}/ (summary.json, trajectory.csv, t1_events.csv, final.png)")
     return 0
 

@@ -13,6 +13,8 @@ T1-event columns
 ----------------
 ``time``, ``edge`` (-1 when the model has no edges), ``bubble_a``..``bubble_d`` (the four bubbles:
 a, b lose contact, c, d gain it; -1 when unknown), ``involves_lb`` (bool).
+Optional (vertex): ``flip_back`` (bool: the row undoes an earlier T1) and ``undoes`` (the row it
+undoes, -1 otherwise; :mod:`vertex.flip_backs`); ``compare.analysis`` then counts net T1s.
 """
 
 from __future__ import annotations

@@ -47,6 +47,7 @@ from .forces import ForceTerm
 from .friction import PlateFriction
 from .geometry import Workspace
 from .mesh import Mesh
+from .t1_rule import NewEdges
 
 __all__ = [
     "TimeStepRule",
@@ -125,11 +126,19 @@ class T1Settings:
         epsilon' / epsilon, the length of the new edge (>= 1).
     per_step : {"one", "all"}
         One T1 per step (the paper) or every non-adjacent short edge.
+    rule : {"paper", "refractory"}
+        "paper": any edge that would become shorter than epsilon flips. "refractory": only a
+        shrinking edge flips, and a new edge may not flip again before it has grown past
+        epsilon' or ``refractory_time`` has passed (:mod:`vertex.t1_rule`, which says why).
+    refractory_time : float
+        [reduced time], > 0; used by the "refractory" rule only.
     """
 
     epsilon: float = 0.05
     new_length_ratio: float = 1.5
     per_step: str = "one"
+    rule: str = "paper"
+    refractory_time: float = 0.1
 
     def __post_init__(self) -> None:
         if not self.epsilon > 0:
@@ -140,6 +149,12 @@ class T1Settings:
             )
         if self.per_step not in ("one", "all"):
             raise ValueError(f"per_step = {self.per_step!r} is not allowed: 'one' or 'all'")
+        if self.rule not in ("paper", "refractory"):
+            raise ValueError(f"rule = {self.rule!r} is not allowed: 'paper' or 'refractory'")
+        if not self.refractory_time > 0:
+            raise ValueError(
+                f"refractory_time = {self.refractory_time!r} is not allowed: must be > 0"
+            )
 
     @property
     def new_length(self) -> float:
@@ -245,6 +260,8 @@ class Stepper:
         self.t1 = t1
         self.flow_velocity = flow_velocity
         self.work = Workspace.for_mesh(mesh)
+        # The refractory rule's memory of new edges (None: the paper's rule keeps none).
+        self.new_edges = NewEdges() if t1 is not None and t1.rule == "refractory" else None
 
     def evaluate(self, mesh: Mesh, face_first: np.ndarray) -> None:
         """Steps (b) and (c): geometry, forces and stiffness of the listed terms, velocities."""
@@ -285,14 +302,30 @@ class Stepper:
                 work.found,
                 work.predicted,
             )
-            if count:
-                info.t1_records = perform_t1s(
-                    mesh, face_first, work.found[:count], work.predicted[:count], self.t1
+            found, predicted = work.found[:count], work.predicted[:count]
+            if self.new_edges is not None:
+                found, predicted = self.new_edges.screen(
+                    found,
+                    predicted,
+                    work.edge_vectors,
+                    work.edge_lengths,
+                    mesh.edge_vertices,
+                    work.velocity,
+                    line_vertices,
+                    self.t1.epsilon,
+                    self.t1.new_length,
+                    self.t1.refractory_time,
                 )
-                if any(not getattr(r, "refused", False) for r in info.t1_records):
+            if found.size:
+                info.t1_records = perform_t1s(mesh, face_first, found, predicted, self.t1)
+                done = [r.edge for r in info.t1_records if not getattr(r, "refused", False)]
+                if done:
                     # (d): the T1 replaces the move of the free vertices; L still moves (a).
                     if self.flow_velocity is not None and line_vertices.size:
                         mesh.positions[line_vertices, 0] += self.flow_velocity * dt
+                    if self.new_edges is not None:
+                        self.new_edges.protect(done)
+                        self.new_edges.clock += dt
                     return info
                 # Every candidate was refused (a bubble would keep < 3 sides): hold the ends of
                 # those edges this step, so a film that may not flip never shrinks past epsilon
@@ -300,6 +333,8 @@ class Stepper:
                 for record in info.t1_records:
                     work.velocity[mesh.edge_vertices[record.edge]] = 0.0
         kernels.move(mesh.positions, work.velocity, dt)
+        if self.new_edges is not None:
+            self.new_edges.clock += dt
         return info
 
 

@@ -172,6 +172,11 @@ class VertexModel:
         data["refusals_logged"] = sorted(self._refusals_logged)
         data["invalid_time"] = self.invalid_time
         data["invalid_reason"] = self.invalid_reason
+        new_edges = self.stepper.new_edges
+        if new_edges is not None:  # the refractory T1 rule's memory
+            data["new_edges"] = new_edges.edges.copy()
+            data["new_edges_born"] = new_edges.born.copy()
+            data["new_edges_clock"] = new_edges.clock
         return data
 
     def restore(self, data: dict[str, Any]) -> None:
@@ -203,6 +208,11 @@ class VertexModel:
         self._refusals_logged = set(int(e) for e in data["refusals_logged"])
         self.invalid_time = data["invalid_time"]
         self.invalid_reason = str(data["invalid_reason"])
+        new_edges = self.stepper.new_edges
+        if new_edges is not None:
+            new_edges.edges = np.array(data.get("new_edges", []), dtype=np.int64)
+            new_edges.born = np.array(data.get("new_edges_born", []), dtype=float)
+            new_edges.clock = float(data.get("new_edges_clock", state.time))
 
     def _lb_centroid(self) -> np.ndarray:
         self.stepper.evaluate(self.mesh, self.state.face_first)

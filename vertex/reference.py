@@ -14,6 +14,7 @@ from .friction import PlateFriction
 from .geometry import Geometry
 from .integrate import EMPTY, StepInfo, T1Settings, TimeStepRule, perform_t1s
 from .mesh import Mesh
+from .t1_rule import NewEdges
 
 __all__ = ["reference_step", "reference_velocities"]
 
@@ -47,8 +48,15 @@ def reference_step(
     t1: T1Settings | None = None,
     flow_velocity: float | None = None,
     line_vertices: np.ndarray = EMPTY,
+    new_edges: NewEdges | None = None,
 ) -> StepInfo:
-    """Advance ``mesh`` in place by one step, plain NumPy."""
+    """Advance ``mesh`` in place by one step, plain NumPy.
+
+    ``new_edges`` is the memory of the "refractory" T1 rule (:mod:`vertex.t1_rule`), updated in
+    place; required when ``t1.rule == "refractory"``.
+    """
+    if t1 is not None and t1.rule == "refractory" and new_edges is None:
+        raise ValueError("t1.rule = 'refractory' needs new_edges (a vertex.t1_rule.NewEdges)")
     geom, _, stiffness, velocity, mobility = reference_velocities(mesh, face_first, terms, friction)
     if flow_velocity is not None:
         velocity[line_vertices] = (flow_velocity, 0.0)
@@ -69,11 +77,33 @@ def reference_step(
         moved = geom.edge_vectors + (velocity[ends[:, 1]] - velocity[ends[:, 0]]) * dt
         predicted = np.hypot(moved[:, 0], moved[:, 1])
         short = np.flatnonzero(predicted < t1.epsilon)
+        lengths = predicted[short]
+        if t1.rule == "refractory":
+            short, lengths = new_edges.screen(
+                short,
+                lengths,
+                geom.edge_vectors,
+                geom.edge_lengths,
+                ends,
+                velocity,
+                line_vertices,
+                t1.epsilon,
+                t1.new_length,
+                t1.refractory_time,
+            )
         if short.size:
-            info.t1_records = perform_t1s(mesh, face_first, short, predicted[short], t1)
-            if any(not getattr(r, "refused", False) for r in info.t1_records):
+            info.t1_records = perform_t1s(mesh, face_first, short, lengths, t1)
+            done = [r.edge for r in info.t1_records if not getattr(r, "refused", False)]
+            if done:
                 if flow_velocity is not None and line_vertices.size:
                     mesh.positions[line_vertices, 0] += flow_velocity * dt
+                if new_edges is not None:
+                    new_edges.protect(done)
+                    new_edges.clock += dt
                 return info
+            for record in info.t1_records:  # as the numba step: refused films are held
+                velocity[mesh.edge_vertices[record.edge]] = 0.0
     mesh.positions += velocity * dt
+    if new_edges is not None:
+        new_edges.clock += dt
     return info

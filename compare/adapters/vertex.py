@@ -25,8 +25,10 @@ from vertex import (
     VertexModel,
     relax,
 )
+from vertex.flip_backs import FLIP_BACK_WINDOW, find_flip_backs, most_flips_of_one_edge
 from vertex.geometry import bubble_polygons, face_first_half_edges, half_edge_vectors
 
+from ..analysis import net_t1s
 from ..foam.network import FoamNetwork
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene
@@ -103,6 +105,8 @@ def run_vertex(
             scene["effects.t1.epsilon"],
             scene["effects.t1.new_length_ratio"],
             scene["effects.t1.per_step"],
+            scene["effects.t1.rule"],
+            scene["effects.t1.refractory_time"],
         )
     epsilon = t1.epsilon if t1 is not None else T1["epsilon"].default
     rule = TimeStepRule(
@@ -147,12 +151,8 @@ def run_vertex(
     notes.extend(result.notes)
     state = result.state
     trajectory = _trajectory_si(result.samples, units)
-    events = [e for e in result.t1_events if not e["refused"]]
-    if events:
-        t1_table = pd.DataFrame(events)[list(T1_COLUMNS)]
-        t1_table["time"] = t1_table["time"] * units.time
-    else:
-        t1_table = empty_t1_table()
+    t1_table = _t1_table(result.t1_events, units)
+    flip_backs = int(t1_table["flip_back"].sum())
     dt_mean = state.dt_sum / max(state.steps, 1)
     extra.update(
         {
@@ -166,6 +166,11 @@ def run_vertex(
                 "max": state.dt_max * units.time,
             },
             "t1_refused": state.t1_refused,
+            "t1_flip_backs": flip_backs,
+            "t1_net": int(net_t1s(t1_table).sum()),
+            "t1_most_flips_of_one_edge": most_flips_of_one_edge(t1_table["edge"].to_numpy()),
+            "t1_flip_back_window_s": FLIP_BACK_WINDOW * units.time,
+            "t1_rule": t1.rule if t1 is not None else None,
             "line_events": [
                 {"time": e["time"] * units.time, "reason": e["reason"]} for e in result.line_events
             ],
@@ -196,6 +201,26 @@ def run_vertex(
         draw=lambda ax: draw_mesh(ax, final, units.length, reference_pressure),
         state=state,
     )
+
+
+def _t1_table(raw_events: list[dict[str, Any]], units: ReducedUnits) -> pd.DataFrame:
+    """The performed T1s in SI, with ``flip_back`` (bool) and ``undoes`` (row of the T1 it
+    undoes, -1) from :func:`vertex.flip_backs.find_flip_backs` (window in reduced time)."""
+    events = [e for e in raw_events if not e["refused"]]
+    if not events:
+        table = empty_t1_table()
+        table["flip_back"] = pd.Series(dtype=bool)
+        table["undoes"] = pd.Series(dtype="int64")
+        return table
+    table = pd.DataFrame(events)[list(T1_COLUMNS)].reset_index(drop=True)
+    undoes = find_flip_backs(
+        table["time"].to_numpy(),
+        *(table[f"bubble_{x}"].to_numpy() for x in "abcd"),
+    )
+    table["time"] = table["time"] * units.time
+    table["flip_back"] = undoes >= 0
+    table["undoes"] = undoes
+    return table
 
 
 def _duration_seconds(scene: Scene, units: ReducedUnits) -> float:

@@ -96,6 +96,22 @@ T1 = {
     "per_step": Key(
         "str", "one", choices=("one", "all"), doc="one T1 per step (paper) or all non-adjacent"
     ),
+    "rule": Key(
+        "str",
+        "paper",
+        choices=("paper", "refractory"),
+        doc="paper: every edge that would get shorter than epsilon flips (new edges can flip "
+        "straight back); refractory: only a shrinking edge flips, and a new edge waits until it "
+        "has grown past epsilon' or refractory_time has passed (docs/t1-flip-backs.md)",
+    ),
+    "refractory_time": Key(
+        "float",
+        0.1,
+        low=0.0,
+        low_open=True,
+        units="sqrt(bubble_area) / U (reduced time)",
+        doc="how long a new edge is protected from a flip under rule = refractory",
+    ),
 }
 
 RUN = {
