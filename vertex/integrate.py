@@ -137,7 +137,7 @@ class T1Settings:
     epsilon: float = 0.05
     new_length_ratio: float = 1.5
     per_step: str = "one"
-    rule: str = "paper"
+    rule: str = "refractory"
     refractory_time: float = 0.1
 
     def __post_init__(self) -> None:

@@ -98,7 +98,7 @@ T1 = {
     ),
     "rule": Key(
         "str",
-        "paper",
+        "refractory",
         choices=("paper", "refractory"),
         doc="paper: every edge that would get shorter than epsilon flips (new edges can flip "
         "straight back); refractory: only a shrinking edge flips, and a new edge waits until it "

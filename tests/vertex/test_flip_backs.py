@@ -1,12 +1,15 @@
 """Flip-backs (T1s undone straight away): the detector, the refractory T1 rule, the issue's runs.
 
-The scene-level tests run the four runs of issue 15 shortened to 3 flow lengths (the full runs
-are 20; docs/t1-flip-backs.md has their numbers). In the first 3 flow lengths the paper's rule
-already chatters (v0 = 0.05 m/s at P0 = 2000 Pa: the first burst of flip-backs comes before one
-flow length), so the shortened runs still test the rule.
+The scene-level tests run the four runs of issue 15 shortened to 2 flow lengths, to keep each to
+a few seconds (the full runs are 20 flow lengths, ``FOAMFLOW_VALIDATE=full``;
+docs/t1-flip-backs.md has their numbers). The paper's rule already chatters in those first 2
+flow lengths (measured: 8 of 12 T1s flip back at v0 = 0.1 and 0.05 m/s, 50 of 54 at P0 = 2000 Pa,
+194 of 214 at P0 = 4000 Pa), so the shortened runs still test the rule.
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import pytest
@@ -116,9 +119,13 @@ ISSUE_RUNS = {
         "effects.pressure.reference_pressure=4000",
     ],
     # A stiff gas (10x the scene's P0) on the small foam, where it is affordable.
-    "stiff gas, quick": ["effects.flow.velocity=0.05", "effects.pressure.reference_pressure=10000"],
+    "stiff gas, quick": [
+        "effects.flow.velocity=0.05",
+        "effects.pressure.reference_pressure=10000",
+    ],
 }
-SHORT = ["run.duration=3", "run.transient=1", "run.samples=60"]
+FULL = os.environ.get("FOAMFLOW_VALIDATE") == "full"
+SHORT = [] if FULL else ["run.duration=2", "run.transient=1", "run.samples=40"]
 
 
 def _run(name, rule):
@@ -138,7 +145,7 @@ def test_refractory_rule_does_not_chatter(name):
     summary = _run(name, "refractory").summary
     t1s = summary["t1_total"]
     assert summary["t1_flip_backs"] <= 0.05 * t1s, summary["t1_flip_backs"]
-    assert summary["t1_most_flips_of_one_edge"] <= 2 * 3  # 3 flow lengths
+    assert summary["t1_most_flips_of_one_edge"] <= 2 * summary["scene"]["run"]["duration"]
     assert summary["network_invalid_at"] is None
     assert summary["t1_in_window_raw"] >= summary["t1_in_window"]
 

@@ -21,7 +21,8 @@ def test_numba_step_equals_numpy_reference(exponent):
     other = mesh.copy()
     first, other_first = face_first_half_edges(mesh), face_first_half_edges(other)
     line = walk_line(mesh, 10.0)
-    friction, rule, t1 = PlateFriction(exponent), TimeStepRule(), T1Settings(0.45, 1.2, "all")
+    friction, rule = PlateFriction(exponent), TimeStepRule()
+    t1 = T1Settings(0.45, 1.2, "all", rule="paper")  # the refractory rule: test_flip_backs.py
     stepper = Stepper(mesh, TERMS, friction, rule, t1, flow_velocity=0.3)
     flips = 0
     for _ in range(150):
