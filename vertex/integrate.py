@@ -36,7 +36,7 @@ through the cap.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -462,10 +462,10 @@ def relax(
 
     Only the equilibrium matters here, not the path, so two documented shortcuts are taken:
     (1) the dynamics uses linear friction (the power law's v ~ F^(3/2) makes the approach to
-    equilibrium arbitrarily slow) with the stable step rule and T1s when ``t1`` is given, until
-    max |F| < ``coarse_tolerance`` (the large bubble's inflation needs these T1s); (2) L-BFGS on
-    E then polishes to ``tolerance`` at fixed topology. If the polished foam has an edge shorter
-    than epsilon, a T1 is done and both stages repeat.
+    equilibrium arbitrarily slow) with the stable step rule and T1s when ``t1`` is given (by the
+    paper's rule, whatever ``t1.rule``), until max |F| < ``coarse_tolerance`` (the large bubble's
+    inflation needs these T1s); (2) L-BFGS on E then polishes to ``tolerance`` at fixed topology.
+    If the polished foam has an edge shorter than epsilon, a T1 is done and both stages repeat.
 
     Parameters
     ----------
@@ -478,6 +478,11 @@ def relax(
         raise ValueError(f"tolerance = {tolerance!r} is not allowed: must be > 0")
     base = friction or PlateFriction()
     linear = PlateFriction(1.0, base.coefficient, base.min_length)
+    if t1 is not None and t1.rule != "paper":
+        # Only the equilibrium matters here: the paper's rule flips an edge left shorter than
+        # epsilon at rest (the refractory rule waits for it to shrink, which it never does at
+        # equilibrium), and both rules then start the flow from the same relaxed foam.
+        t1 = replace(t1, rule="paper")
     stepper = Stepper(
         mesh,
         terms,
