@@ -7,10 +7,10 @@ edges", turning the edge and giving it the length epsilon' > epsilon. That T1 sw
 films of the two moved vertices, so bubbles a and b (which lose the edge) lose an area of first
 order in epsilon, ``l (sqrt(3) epsilon / 2 + epsilon') / 2``, 3.7 % of a bubble at epsilon = 0.05
 (docs/physics-findings.md, item 3). Their pressure rises by P0 times that fraction: 4.7
-gamma/sqrt(A) at P0 = 1000 Pa, a force of about 3 line tensions on the two ends of the new
+gamma/sqrt(A) at P0 = 1000 Pa, a force of several line tensions on the two ends of the new
 edge, which both bound a and b. The new edge, which lies between them, is pushed shorter, drops
 below epsilon within microseconds, and flips back; then again. The stiffer the gas, the worse
-(the issue's P0 = 4000 Pa run: 4280 flip-backs in 4809 T1s).
+(P0 = 4000 Pa, v0 = 0.03 m/s: 4462 flip-backs in 4809 T1s, 3607 flips of one edge).
 
 The rule
 --------
@@ -19,17 +19,19 @@ The rule
    displacements *form* the too small edge); an edge already below epsilon that is growing is
    left to grow.
 2. A new edge (made by a T1) may not flip again until it has grown past its new length epsilon'
-   or ``refractory_time`` has passed since its T1 (reduced time units sqrt(A) / U). While it is
+   (past 2 epsilon' - epsilon, see :meth:`NewEdges.release`) or ``refractory_time`` has passed
+   since its T1 (reduced time units sqrt(A) / U). While it is
    protected and would shrink below epsilon, the part of its ends' relative velocity that
    shortens it is removed for that step (shared between its two ends, all of it on the free end
    when the other is driven by the line L): the film stops at about epsilon and is carried with
-   the foam, as the gas pressure of a and b relaxes (the gas mode's rate is what bounds dt, so
-   that takes a few hundred steps at most).
+   the foam while the gas pressures of a and b relax.
 
 The default refractory time, 0.1 reduced time units, is twice the longest undo delay measured
-with the paper's rule on the default scene (0.05, i.e. 1.1 ms; docs/t1-flip-backs.md), and 1.5 %
-to 7 % of a flow length at v0 = 0.03 to 0.1 m/s: the flow itself changes a film by epsilon only
-over several refractory times, so a genuine reversal (the flow undoing a T1) still happens.
+with the paper's rule on the default scene at P0 = 1000 and 2000 Pa (0.05, i.e. 1.1 ms;
+docs/t1-flip-backs.md), and 2 % to 7 % of a flow length at v0 = 0.03 to 0.1 m/s: the flow itself
+changes a film by epsilon only over one to several refractory times, so a genuine reversal (the
+flow undoing a T1) still happens. Longer squeezes (at P0 = 4000 Pa) are stopped by the hold
+below, which lasts until the edge grows or the refractory time ends.
 
 Everything here is plain NumPy on the few short or protected edges of a step; the numba step and
 the NumPy reference step (:mod:`vertex.reference`) both call it, so they stay in agreement.
