@@ -15,9 +15,11 @@ The window is a definition, not a knob: with the paper's rule the undo delays me
 default scene at P0 = 1000 and 2000 Pa were at most 0.05 reduced (1.1 ms; median 0.0006 to
 0.002), far shorter than the time the flow takes to change a film by epsilon (0.07 to 0.23
 reduced at v0 = 0.1 to 0.03 m/s). At P0 = 4000 Pa some chatter cycles are longer: 4462 of its
-4809 T1s undo the one before within the window, 4797 with no window at all (longest 0.66). A chain A, B, C (each undoing the one before) has two
-flip-backs (B and C), but only A - B cancel: C re-makes A's change, so one net topological change
-remains (``compare.analysis.net_t1s`` counts them so).
+4809 T1s undo the one before within the window, 4797 with no window at all (longest 0.66).
+
+A chain A, B, C (each undoing the one before) has two flip-backs (B and C), but only A - B
+cancel: C re-makes A's change, so one net topological change remains (``compare.analysis.net_t1s``
+counts them so).
 """
 
 from __future__ import annotations
