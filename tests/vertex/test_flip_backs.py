@@ -9,12 +9,15 @@ flow lengths (measured: 8 of 12 T1s flip back at v0 = 0.1 and 0.05 m/s, 50 of 54
 
 from __future__ import annotations
 
+import json
 import os
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import compare
+from compare.cli import main
 from vertex import GasPressure, LineTension, PlateFriction, T1Settings, TimeStepRule
 from vertex.flip_backs import FLIP_BACK_WINDOW, find_flip_backs, most_flips_of_one_edge
 from vertex.flow import walk_line
@@ -150,13 +153,31 @@ def test_refractory_rule_does_not_chatter(name):
     assert summary["t1_in_window_raw"] >= summary["t1_in_window"]
 
 
-def test_paper_rule_flip_backs_are_detected():
-    """The counter sees the chatter the issue reported (so the test above can fail)."""
-    result = _run("P0 = 2000", "paper")
-    summary, events = result.summary, result.t1_events
+def test_paper_rule_flip_backs_are_detected(tmp_path, capsys):
+    """The counter sees the chatter the issue reported (so the test above can fail), in the files
+    and the line that ``foam run`` writes."""
+    out = tmp_path / "paper"
+    overrides = [*ISSUE_RUNS["P0 = 2000"], *SHORT, "effects.t1.rule=paper"]
+    assert (
+        main(
+            [
+                "run",
+                "default",
+                "--quiet",
+                "--out",
+                str(out),
+                *sum((["--set", o] for o in overrides), []),
+            ]
+        )
+        == 0
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    events = pd.read_csv(out / "t1_events.csv")
     assert summary["t1_flip_backs"] >= 0.5 * summary["t1_total"] > 0
+    assert f"{summary['t1_flip_backs']} of the T1s flip straight back" in capsys.readouterr().out
     assert events["flip_back"].sum() == summary["t1_flip_backs"]
     undone = events["undoes"][events["flip_back"]].to_numpy()
     # Every flip-back restores the four bubbles of the T1 it undoes, on the same edge.
     assert np.array_equal(events["edge"].to_numpy()[undone], events["edge"][events["flip_back"]])
     assert summary["t1_net"] <= summary["t1_total"] - summary["t1_flip_backs"]
+    assert summary["t1_lb_in_window"] <= summary["t1_lb_in_window_raw"]
