@@ -141,9 +141,9 @@ def _run(name, rule):
 def test_refractory_rule_does_not_chatter(name):
     """At most 5 % of the T1s flip back, and no edge flips more than 2 times per flow length.
 
-    5 %: "a few per cent" of the issue, with the paper's rule at 57 % to 89 % on these runs;
-    2 per flow length: an edge that flips back and forth with the flow (say an LB film as the LB
-    passes) flips about once per flow length; chatter was 3607 flips in 20 flow lengths.
+    5 %: "a few per cent" of the issue; the paper's rule is at 57 % to 93 % on the full runs.
+    2 per flow length: "a few" of the issue; the full refractory runs measured at most 2 flips
+    of one edge in 20 flow lengths, the paper's rule up to 3607.
     """
     summary = _run(name, "refractory").summary
     t1s = summary["t1_total"]
