@@ -9,8 +9,9 @@ order in epsilon, ``l (sqrt(3) epsilon / 2 + epsilon') / 2``, 3.7 % of a bubble 
 (docs/physics-findings.md, item 3). Their pressure rises by P0 times that fraction: 4.7
 gamma/sqrt(A) at P0 = 1000 Pa, a force of several line tensions on the two ends of the new
 edge, which both bound a and b. The new edge, which lies between them, is pushed shorter, drops
-below epsilon within microseconds to a millisecond, and flips back; then again. The stiffer the gas, the worse
-(P0 = 4000 Pa, v0 = 0.03 m/s: 4462 flip-backs in 4809 T1s, 3607 flips of one edge).
+below epsilon within microseconds to a millisecond, and flips back; then again. The stiffer the
+gas, the worse (P0 = 4000 Pa, v0 = 0.03 m/s: 4462 flip-backs in 4809 T1s, 3607 flips of one
+edge).
 
 The rule
 --------

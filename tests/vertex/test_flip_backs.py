@@ -147,6 +147,7 @@ def test_refractory_rule_does_not_chatter(name):
     """
     summary = _run(name, "refractory").summary
     t1s = summary["t1_total"]
+    assert t1s >= 2  # not vacuous: 2 to 4 T1s measured in these 2 flow lengths
     assert summary["t1_flip_backs"] <= 0.05 * t1s, summary["t1_flip_backs"]
     assert summary["t1_most_flips_of_one_edge"] <= 2 * summary["scene"]["run"]["duration"]
     assert summary["network_invalid_at"] is None
