@@ -153,6 +153,12 @@ def run_vertex(
     trajectory = _trajectory_si(result.samples, units)
     t1_table = _t1_table(result.t1_events, units)
     flip_backs = int(t1_table["flip_back"].sum())
+    if flip_backs:
+        notes.append(
+            f"{flip_backs} of {len(t1_table)} T1s undo the one before within "
+            f"{FLIP_BACK_WINDOW} reduced time units (rule = {t1.rule}); the migration verdict "
+            "counts net T1s"
+        )
     dt_mean = state.dt_sum / max(state.steps, 1)
     extra.update(
         {
