@@ -173,6 +173,7 @@ T1 = {
         doc="paper: every edge that would get shorter than epsilon flips (new edges can flip "
         "straight back); refractory: only a shrinking edge flips, and a new edge waits until it "
         "has grown past epsilon' or refractory_time has passed (docs/t1-flip-backs.md)",
+        role="accuracy",
     ),
     "refractory_time": Key(
         "float",
@@ -181,6 +182,7 @@ T1 = {
         low_open=True,
         units="sqrt(bubble_area) / U (reduced time)",
         doc="how long a new edge is protected from a flip under rule = refractory",
+        role="accuracy",
     ),
 }
 
