@@ -26,6 +26,7 @@ from vertex import (
     relax,
 )
 from vertex.flip_backs import FLIP_BACK_WINDOW, find_flip_backs, most_flips_of_one_edge
+from vertex.flow import line_mean_x
 from vertex.geometry import bubble_polygons, face_first_half_edges, half_edge_vectors
 
 from ..analysis import net_t1s
@@ -33,6 +34,7 @@ from ..foam.network import FoamNetwork
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene
 from ..schema.core import FRICTION, T1, TENSION
+from .line_window import APPROACH_RADII, line_approach_time, line_gaps
 
 __all__ = ["run_vertex", "scene_units", "draw_mesh"]
 
@@ -141,6 +143,7 @@ def run_vertex(
     v0_si = scene["effects.flow.velocity"] if has_flow else 0.0
     v0 = v0_si / units.velocity
     model = VertexModel(mesh, tuple(terms), friction, rule, t1, v0 if has_flow else None)
+    line_start = line_mean_x(model.mesh, model.state.line_vertices) if has_flow else None
     duration = _duration_seconds(scene, units) / units.time
 
     def report_progress(elapsed: float, total: float) -> None:
@@ -189,6 +192,10 @@ def run_vertex(
     window_end = None
     if model.invalid_time is not None:
         window_end = float(trajectory["time"].iloc[-1])
+    if line_start is not None and scene.has("large_bubble"):
+        window_end = _end_before_line(
+            scene, model, result, trajectory, units, line_start, v0_si, window_end, notes, extra
+        )
     final = model.mesh
     reference_pressure = (
         scene["effects.pressure.reference_pressure"] if scene.has("effects.pressure") else 1.0
@@ -234,6 +241,47 @@ def _duration_seconds(scene: Scene, units: ReducedUnits) -> float:
     if scene["run.duration_unit"] == "flow_length":
         return scene["run.duration"] * units.length / scene["effects.flow.velocity"]
     return scene["run.duration"]
+
+
+def _end_before_line(
+    scene, model, result, trajectory, units, line_start, v0_si, window_end, notes, extra
+) -> float | None:
+    """Cut the window before the LB comes within one LB radius of the line L
+    (:mod:`compare.adapters.line_window`); record when, and say so."""
+    rewalks = [
+        {"time": e["time"] * units.time, "x": e["x"] * units.length} for e in result.line_events
+    ]
+    gaps = line_gaps(
+        trajectory,
+        float(model.mesh.box[0]) * units.length,
+        line_start * units.length,
+        v0_si,
+        rewalks,
+    )
+    time = trajectory["time"].to_numpy(float)
+    approach = line_approach_time(time, gaps, after=scene["run.transient"])
+    extra["lb_reaches_line_at"] = approach
+    window = time >= scene["run.transient"]
+    # How close the LB came to L after the transient, in LB radii from its edge: the report
+    # shows it, since L's imposed velocity reaches further than contact in a small box.
+    extra["lb_line_gap_min_radii"] = float(gaps[window].min()) if window.any() else None
+    if approach is None:
+        return window_end
+    before = time[time < approach]
+    inside = before[before >= scene["run.transient"]]
+    if inside.size < 3:
+        notes.append(
+            f"the LB came within {APPROACH_RADII:g} LB radius of the line L at t = "
+            f"{approach:.4g} s, before the measurement window held 3 samples: the window is "
+            "not cut and the run is no evidence (verdict invalid)"
+        )
+        return window_end
+    end = float(inside[-1])
+    notes.append(
+        f"measurement window ends at t = {end:.4g} s: the LB came within {APPROACH_RADII:g} LB "
+        f"radius of the driven line L at t = {approach:.4g} s"
+    )
+    return end if window_end is None else min(end, window_end)
 
 
 def _trajectory_si(samples: dict[str, np.ndarray], units: ReducedUnits) -> pd.DataFrame:
