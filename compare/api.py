@@ -17,13 +17,23 @@ from dataclasses import dataclass
 from importlib import metadata
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
-from .analysis import measure_window
+from .analysis import WindowStats, measure_window
 from .result import ModelRun
 from .scene import Scene, SceneError, load_scene
 
-__all__ = ["run", "RunResult", "MODELS", "bubble_size", "model_time_scene"]
+__all__ = [
+    "run",
+    "RunResult",
+    "MODELS",
+    "bubble_size",
+    "model_time_scene",
+    "validity",
+    "FLUX_TOLERANCE",
+    "FLUX_NOISE_ERRORS",
+]
 
 MODELS = ("vertex", "potts")
 Progress = Callable[[float, float], None]
@@ -32,6 +42,85 @@ Progress = Callable[[float, float], None]
 class RunStoppedError(RuntimeError):
     """A run that stopped early (a broken vertex network, an ambiguous Potts centroid) before
     its measurement window held enough samples: nothing to measure, and the reason."""
+
+
+# A run is "invalid" (no evidence for plug or migrating) when the foam's mean velocity over the
+# window is off the imposed v0 by more than FLUX_TOLERANCE * v0 plus FLUX_NOISE_ERRORS standard
+# errors of that mean. Measured on the built-in `quick` scene (docs/hard-cases.md): valid runs
+# stay within 1.2 % of v0 (vertex at 0.03 and 0.3 m/s, 10x threshold; Potts at 0.03 and 0.1
+# pixel/MCS) and within 3.7 % in the Potts channel (the compressed foam moves slower than the
+# injected flux); the broken runs of issue 12 are 23 % (vertex, 75x threshold), 31 % (vertex,
+# P0 = 100 Pa) and 62 % (Potts at 1 pixel/MCS) off. 10 % lies between with room on both sides.
+FLUX_TOLERANCE = 0.10
+FLUX_NOISE_ERRORS = 3.0
+_BLOCKS = 8
+
+
+def _block_stderr(values: np.ndarray, n_blocks: int = _BLOCKS) -> float:
+    """Standard error of the mean of a correlated series from ``n_blocks`` block means."""
+    blocks = [np.nanmean(b) for b in np.array_split(values, n_blocks) if np.isfinite(b).any()]
+    if len(blocks) < 2:
+        return 0.0
+    return float(np.std(blocks, ddof=1) / np.sqrt(len(blocks)))
+
+
+def validity(model_run: ModelRun, stats: WindowStats) -> tuple[str, str]:
+    """Is the window evidence for plug flow or migration? ``("", "")`` if so, else why not.
+
+    A run is invalid, whatever its LB did, when
+
+    - the model stopped it early because its state broke (``network_invalid_at``: crossing
+      vertex films; ``lattice_invalid_at``: an ambiguous Potts centroid);
+    - a measurement is NaN or infinite;
+    - the imposed flux was not reached: ``|<v_foam> - v0| > FLUX_TOLERANCE v0 +
+      FLUX_NOISE_ERRORS stderr`` (block-averaged standard error of the foam's mean velocity);
+    - the LB never moved over the window (centroid and area constant to the last bit: the
+      lattice accepted no copy into or out of it), while the foam flowed.
+
+    Returns
+    -------
+    verdict_reason : tuple of str
+        ``("invalid", reason)`` or ``("", "")`` when the run is valid.
+    """
+    extra = model_run.summary_extra
+    time_unit = model_run.units.get("time", "")
+    stops = (("network_invalid_at", "network broke"), ("lattice_invalid_at", "run stopped"))
+    for key, label in stops:
+        when = extra.get(key)
+        if when is not None:
+            why = next((n for n in model_run.notes if "invalid" in n or "stopped" in n), "")
+            return "invalid", f"the {label} at t = {when:.4g} {time_unit} ({key}): {why}"
+    traj = model_run.trajectory
+    window = traj[(traj["time"] >= stats.start) & (traj["time"] <= stats.end)]
+    has_lb = bool(np.isfinite(window["lb_x"].to_numpy(float)).any())
+    measured = {"mean foam velocity": stats.mean_foam_velocity}
+    if has_lb:
+        measured.update(
+            {"LB velocity": stats.lb_velocity, "LB displacement": stats.lb_relative_displacement}
+        )
+    bad = [name for name, value in measured.items() if not np.isfinite(value)]
+    if bad:
+        return "invalid", f"not finite over the window: {', '.join(bad)}"
+    v0 = model_run.flow_velocity
+    if v0 <= 0:
+        return "", ""
+    foam = window["mean_foam_vx"].to_numpy(float)
+    noise = FLUX_NOISE_ERRORS * _block_stderr(foam)
+    off = stats.mean_foam_velocity - v0
+    if abs(off) > FLUX_TOLERANCE * v0 + noise:
+        return "invalid", (
+            f"imposed flux not reached: the foam moves at {stats.mean_foam_velocity:.4g}, "
+            f"v0 = {v0:.4g} {model_run.units.get('velocity', '')} ({100 * off / v0:+.0f} %; "
+            f"allowed {100 * FLUX_TOLERANCE:.0f} % of v0 + {noise:.2g} noise)"
+        )
+    columns = [c for c in ("lb_x", "lb_y", "lb_area") if c in window]
+    if has_lb and all(window[c].nunique(dropna=False) == 1 for c in columns):
+        return "invalid", (
+            f"the LB never moved in the window [{stats.start:.4g}, {stats.end:.4g}] {time_unit} "
+            "(centroid and area constant) while the foam flowed: no move into or out of it was "
+            "accepted (Potts: lower potts.area_stiffness or raise potts.temperature)"
+        )
+    return "", ""
 
 
 def _version() -> str:
@@ -152,6 +241,8 @@ def run(
             f"the {model} run stopped before its measurement window "
             f"({'; '.join(stops) or model_run.notes[-1]}): {error}"
         ) from error
+    invalid, invalid_reason = validity(model_run, stats)
+    verdict = invalid or ("migrating" if stats.migrating else "plug")
     events = model_run.t1_events
     summary: dict[str, Any] = {
         "model": model,
@@ -167,7 +258,10 @@ def run(
         "lb_relative_displacement": stats.lb_relative_displacement,
         "mean_foam_velocity": stats.mean_foam_velocity,
         "capillary_number": None,
-        "migrating": stats.migrating,
+        "verdict": verdict,
+        "invalid_reason": invalid_reason,
+        # Kept for older readers: False when invalid (an invalid run is no evidence of migration).
+        "migrating": stats.migrating and verdict != "invalid",
         "window": [stats.start, stats.end],
         "window_cut_short": model_run.window_end is not None,
         "t1_total": int(len(events)),

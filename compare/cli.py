@@ -80,6 +80,9 @@ def _progress_bar(total: float, quiet: bool, label: str):
     return update, bar.close
 
 
+_VERDICT_WORDS = {"plug": "plug flow", "migrating": "migrating", "invalid": "INVALID"}
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from . import api
     from .outputs import atomic_directory, write_figure, write_json
@@ -102,16 +105,18 @@ def cmd_run(args: argparse.Namespace) -> int:
             units = result.summary["units"].get("velocity", "")
             title = (
                 f"{args.model}: {name}, v0 = {result.summary['v0']:.4g} {units}, "
-                f"{'migrating' if result.summary['migrating'] else 'plug flow'}"
+                + (_VERDICT_WORDS[result.summary["verdict"]])
             )
             write_figure(work / "final.png", result.model_run.draw, title)
     s = result.summary
     print(
         f"{args.model} on {name}: v0 = {s['v0']:.4g}, LB relative velocity = "
         f"{s['lb_relative_velocity']:.4g} +- {s['lb_relative_velocity_stderr'] or float('nan'):.2g}"
-        f" {s['units'].get('velocity', '')}, {'migrating' if s['migrating'] else 'plug flow'}, "
+        f" {s['units'].get('velocity', '')}, {_VERDICT_WORDS[s['verdict']]}, "
         f"{s['t1_total']} T1 ({s['t1_lb']} with the LB), {s['wall_seconds']:.1f} s"
     )
+    if s["verdict"] == "invalid":
+        print(f"INVALID run, neither plug flow nor migrating: {s['invalid_reason']}")
     print(f"outputs in {out}/ (summary.json, trajectory.csv, t1_events.csv, final.png)")
     return 0
 
