@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from importlib import metadata
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -200,6 +201,8 @@ def run(
     model: str,
     overrides: Iterable[str] = (),
     progress: Progress | None = None,
+    checkpoint_dir: Path | None = None,
+    checkpoint_every: float | None = None,
 ) -> RunResult:
     """Build the scene's foam, run one model on it and measure the LB over the window.
 
@@ -213,10 +216,19 @@ def run(
         ``section.key=value`` overrides applied on top of the scene.
     progress : callable, optional
         ``progress(model_time, total_time)``, called now and then during the run.
+    checkpoint_dir : Path, optional
+        Folder of ``checkpoint.pkl`` (:mod:`compare.checkpoints`): when it holds one of this
+        scene, model and version, the run resumes from it; then it is replaced every
+        ``checkpoint_every``.
+    checkpoint_every : float, optional
+        Interval between checkpoints in the scene's time unit (``run.duration_unit``).
 
     Returns
     -------
     RunResult
+        ``summary["verdict"]`` is "plug", "migrating" or "invalid" (:func:`validity`), with
+        ``summary["invalid_reason"]`` ("" when valid); ``summary["migrating"]`` is kept and is
+        False when invalid.
     """
     from .foam.build import build_foam
 
@@ -228,7 +240,15 @@ def run(
     start = time.perf_counter()
     network = build_foam(scene)
     timed, time_per_unit = model_time_scene(scene, model)
-    model_run = adapter(timed, network, progress=progress)
+    if checkpoint_dir is None:
+        model_run = adapter(timed, network, progress=progress)
+    else:
+        from .checkpoints import Checkpointer
+
+        header = {"model": model, "version": _version(), "scene_hash": scene.content_hash()}
+        every = (checkpoint_every or 0.0) * time_per_unit
+        saver = Checkpointer(Path(checkpoint_dir), every, header)
+        model_run = adapter(timed, network, progress=progress, checkpoints=saver)
     wall = time.perf_counter() - start
     has_flow = scene.has("effects.flow")
     try:

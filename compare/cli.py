@@ -7,6 +7,7 @@ line naming the field and what is allowed, exits with status 2 and leaves no out
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -15,8 +16,12 @@ from .outputs import OutputExists
 EXIT_BAD_INPUT = 2
 
 
-def _scene_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("scene", help="built-in scene name (default, quick, ...) or a TOML path")
+def _scene_args(parser: argparse.ArgumentParser, optional_scene: bool = False) -> None:
+    parser.add_argument(
+        "scene",
+        nargs="?" if optional_scene else None,
+        help="built-in scene name (default, quick, ...) or a TOML path",
+    )
     parser.add_argument(
         "--set",
         dest="overrides",
@@ -38,8 +43,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run one model on one scene")
-    _scene_args(run)
-    run.add_argument("--model", choices=("vertex", "potts"), default="vertex")
+    _scene_args(run, optional_scene=True)
+    run.add_argument("--model", choices=("vertex", "potts"), help="default: vertex")
+    run.add_argument(
+        "--checkpoint-every",
+        type=float,
+        metavar="N",
+        help="save a checkpoint every N scene time units (run.duration_unit) into OUT.partial/",
+    )
+    run.add_argument(
+        "--resume",
+        type=Path,
+        metavar="DIR",
+        help="continue the killed run whose checkpoints are in DIR (OUT.partial or OUT)",
+    )
     from .sweep import add_sweep_arguments
 
     compare = commands.add_parser("compare", help="both models on one foam: the main job")
@@ -83,34 +100,102 @@ def _progress_bar(total: float, quiet: bool, label: str):
 _VERDICT_WORDS = {"plug": "plug flow", "migrating": "migrating", "invalid": "INVALID"}
 
 
+def _run_target(args: argparse.Namespace):
+    """(scene, model, out, checkpoint interval or None, resume folder or None) of ``foam run``."""
+    from .checkpoints import CheckpointError, read_resume
+    from .scene import SceneError, load_scene, resolve
+
+    every = args.checkpoint_every
+    if every is not None and not (every > 0 and math.isfinite(every)):
+        raise SceneError(
+            f"--checkpoint-every {every!r} is not allowed: expected a finite number > 0 "
+            "(scene time units, run.duration_unit)"
+        )
+    if args.resume is None:
+        if args.scene is None:
+            raise SceneError("foam run needs a scene (default, quick, a TOML path) or --resume DIR")
+        scene = load_scene(args.scene, _overrides(args))
+        model = args.model or "vertex"
+        out = args.out or Path("results") / f"{Path(args.scene).stem}-{model}"
+        return scene, model, out, every, None
+    from . import api
+
+    saved = read_resume(args.resume)
+    folder = Path(saved["folder"])
+    if saved["version"] != api._version():
+        raise CheckpointError(
+            f"--resume {str(folder)!r} is not allowed: it was written by foamflow "
+            f"{saved['version']}, this is {api._version()}; rerun the scene from the start"
+        )
+    scene = resolve(saved["scene"], saved["scene_source"])
+    if args.scene is not None:
+        scene = load_scene(args.scene, _overrides(args))
+    elif _overrides(args):
+        scene = scene.with_overrides(_overrides(args))
+    if scene.content_hash() != saved["scene_hash"]:
+        raise CheckpointError(
+            f"--resume {str(folder)!r} is not allowed: its run is of another scene "
+            f"({saved['scene_source']}, hash {saved['scene_hash'][:12]}) than "
+            f"{scene.source} (hash {scene.content_hash()[:12]}); drop the scene and --set, "
+            "or start a new run"
+        )
+    if args.model is not None and args.model != saved["model"]:
+        raise CheckpointError(
+            f"--resume {str(folder)!r} with --model {args.model} is not allowed: that run is "
+            f"of the {saved['model']} model"
+        )
+    out = folder.with_name(folder.name.removesuffix(".partial"))
+    return scene, saved["model"], out, every or saved["checkpoint_every"], folder
+
+
+_VERDICT_WORDS = {"plug": "plug flow", "migrating": "migrating", "invalid": "INVALID"}
+
+
+def _write_run(work: Path, result, model: str, name: str) -> None:
+    from .outputs import write_figure, write_json
+
+    write_json(work / "summary.json", result.summary)
+    result.trajectory.to_csv(work / "trajectory.csv", index=False)
+    result.t1_events.to_csv(work / "t1_events.csv", index=False)
+    if result.model_run.draw is not None:
+        units = result.summary["units"].get("velocity", "")
+        title = (
+            f"{model}: {name}, v0 = {result.summary['v0']:.4g} {units}, "
+            + (_VERDICT_WORDS[result.summary["verdict"]])
+        )
+        write_figure(work / "final.png", result.model_run.draw, title)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from . import api
-    from .outputs import atomic_directory, write_figure, write_json
-    from .scene import load_scene
+    from .checkpoints import checkpointed_directory
+    from .outputs import atomic_directory
+    from .scene import SceneError
 
-    scene = load_scene(args.scene, _overrides(args))
-    name = Path(args.scene).stem
-    out = args.out or Path("results") / f"{name}-{args.model}"
-    total = api.model_time_scene(scene, args.model)[0]["run.duration"]
-    with atomic_directory(out, force=args.force) as work:
-        update, close = _progress_bar(total, args.quiet, f"{args.model} {name}")
+    scene, model, out, every, resume = _run_target(args)
+    name = Path(scene.source).stem
+    total = api.model_time_scene(scene, model)[0]["run.duration"]
+    if every is None:
+        directory = atomic_directory(out, force=args.force)
+    else:
+        from .api import RunStoppedError
+        from .checkpoints import resume_record
+
+        record = resume_record(scene, model, api._version(), every)
+        directory = checkpointed_directory(
+            out, record, args.force, resume, discard_on=(RunStoppedError, SceneError)
+        )
+    with directory as work:
+        update, close = _progress_bar(total, args.quiet, f"{model} {name}")
         try:
-            result = api.run(scene, args.model, progress=update)
+            saving = {} if every is None else {"checkpoint_dir": work, "checkpoint_every": every}
+            result = api.run(scene, model, progress=update, **saving)
         finally:
             close()
-        write_json(work / "summary.json", result.summary)
-        result.trajectory.to_csv(work / "trajectory.csv", index=False)
-        result.t1_events.to_csv(work / "t1_events.csv", index=False)
-        if result.model_run.draw is not None:
-            units = result.summary["units"].get("velocity", "")
-            title = (
-                f"{args.model}: {name}, v0 = {result.summary['v0']:.4g} {units}, "
-                + (_VERDICT_WORDS[result.summary["verdict"]])
-            )
-            write_figure(work / "final.png", result.model_run.draw, title)
+        _write_run(work, result, model, name)
     s = result.summary
     print(
-        f"{args.model} on {name}: v0 = {s['v0']:.4g}, LB relative velocity = "
+        f"{model} on {name}: v0 = {s['v0']:.4g}, LB relative velocity = "
         f"{s['lb_relative_velocity']:.4g} +- {s['lb_relative_velocity_stderr'] or float('nan'):.2g}"
         f" {s['units'].get('velocity', '')}, {_VERDICT_WORDS[s['verdict']]}, "
         f"{s['t1_total']} T1 ({s['t1_lb']} with the LB), {s['wall_seconds']:.1f} s"

@@ -17,11 +17,48 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_directory", "write_json", "OutputExists"]
+__all__ = ["atomic_directory", "write_json", "write_atomically", "make_folder", "OutputExists"]
 
 
 class OutputExists(FileExistsError):
-    """The output folder exists and the user did not ask to replace it."""
+    """The output folder exists and the user did not ask to replace it, or it cannot be created
+    (bad input either way: the command exits 2 before any work is done)."""
+
+
+def make_folder(folder: Path) -> list[Path]:
+    """Create ``folder`` and its missing parents; return those created, outermost first.
+
+    Raises
+    ------
+    OutputExists
+        When a folder cannot be created (a parent is a file, or not writable); nothing is left.
+    """
+    folder = Path(folder)
+    missing = [p for p in (folder, *folder.parents) if not p.exists()][::-1]
+    try:
+        for path in missing:
+            path.mkdir()
+    except OSError as error:
+        for path in reversed(missing):
+            try:
+                path.rmdir()
+            except OSError:
+                pass
+        raise OutputExists(
+            f"--out {str(folder)!r} cannot be written: {error.strerror or error} "
+            f"({error.filename or folder})"
+        ) from None
+    return missing
+
+
+def write_atomically(path: Path, payload: bytes) -> None:
+    """Replace ``path`` by ``payload``: a kill at any moment leaves the old file or the new one."""
+    temporary = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(temporary, "wb") as handle:
+        handle.write(payload)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(temporary, path)
 
 
 def _clean(value: Any) -> Any:
@@ -63,12 +100,19 @@ def atomic_directory(destination: Path, force: bool = False) -> Iterator[Path]:
         raise OutputExists(
             f"--out {str(destination)!r} already exists: choose another folder or pass --force"
         )
-    destination.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{destination.name}.", dir=destination.parent))
+    created = make_folder(destination.parent)
+    try:
+        work = Path(tempfile.mkdtemp(prefix=f".{destination.name}.", dir=destination.parent))
+    except OSError as error:
+        _remove_empty(created)
+        raise OutputExists(
+            f"--out {str(destination)!r} cannot be written: {error.strerror or error}"
+        ) from None
     try:
         yield work
     except BaseException:
         shutil.rmtree(work, ignore_errors=True)
+        _remove_empty(created)
         raise
     old = None
     if destination.exists():
@@ -77,6 +121,15 @@ def atomic_directory(destination: Path, force: bool = False) -> Iterator[Path]:
     work.rename(destination)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove the folders this command created (innermost first), if still empty."""
+    for folder in reversed(folders):
+        try:
+            folder.rmdir()
+        except OSError:
+            pass
 
 
 def write_figure(path: Path, draw: Callable[[Any], None], title: str) -> None:

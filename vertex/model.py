@@ -12,6 +12,7 @@ All state lives in :class:`VertexState` as plain arrays and scalars (a checkpoin
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -130,6 +131,10 @@ class VertexModel:
         self.invalid_time: float | None = None  # reduced time the network broke, if it did
         self.invalid_reason = ""
         self.line_events: list[dict[str, Any]] = []
+        # The run in progress (sample times, sampler, next sample): a checkpoint taken during
+        # a run (from its progress callback) carries it, so the resumed run samples as the
+        # uninterrupted one would.
+        self._plan: dict[str, Any] | None = None
         if flow_velocity is not None:
             if line_position is None:
                 line_position = self._far_from_large_bubble()
@@ -172,7 +177,15 @@ class VertexModel:
         data["refusals_logged"] = sorted(self._refusals_logged)
         data["invalid_time"] = self.invalid_time
         data["invalid_reason"] = self.invalid_reason
+        data["run_plan"] = self._plan_copy(self._plan)
         return data
+
+    @staticmethod
+    def _plan_copy(plan: dict[str, Any] | None) -> dict[str, Any] | None:
+        if plan is None:
+            return None
+        sampler = copy.deepcopy(vars(plan["sampler"]))
+        return {**plan, "times": plan["times"].copy(), "sampler": sampler}
 
     def restore(self, data: dict[str, Any]) -> None:
         """Continue from :meth:`checkpoint` output (of a model built with the same parameters).
@@ -203,6 +216,13 @@ class VertexModel:
         self._refusals_logged = set(int(e) for e in data["refusals_logged"])
         self.invalid_time = data["invalid_time"]
         self.invalid_reason = str(data["invalid_reason"])
+        self._plan = None
+        if data.get("run_plan") is not None:
+            plan = dict(data["run_plan"])
+            sampler = Sampler.__new__(Sampler)
+            sampler.__dict__.update(copy.deepcopy(plan["sampler"]))
+            self._plan = {**plan, "times": plan["times"].copy(), "sampler": sampler}
+            self._plan["restored"] = True
 
     def _lb_centroid(self) -> np.ndarray:
         self.stepper.evaluate(self.mesh, self.state.face_first)
@@ -297,11 +317,22 @@ class VertexModel:
         if n_samples < 2:
             raise ValueError(f"n_samples = {n_samples!r} is not allowed: must be >= 2")
         state, stepper = self.state, self.stepper
-        start = state.time
-        times = start + duration * np.arange(n_samples) / (n_samples - 1)
-        sampler = Sampler(self.mesh, n_samples)
-        self._sample(sampler, 0.0)
-        next_sample = 1
+        plan = self._plan if self._plan is not None and self._plan.get("restored") else None
+        if plan is not None and (plan["duration"], plan["n_samples"]) != (duration, n_samples):
+            raise ValueError(
+                f"run({duration!r}, {n_samples!r}) is not allowed after restoring a checkpoint "
+                f"taken during run({plan['duration']!r}, {plan['n_samples']!r}): resume that run"
+            )
+        if plan is None:
+            start = state.time
+            times = start + duration * np.arange(n_samples) / (n_samples - 1)
+            sampler = Sampler(self.mesh, n_samples)
+            self._sample(sampler, 0.0)
+            plan = {"duration": duration, "n_samples": n_samples, "start": start, "restored": False}
+            plan.update(times=times, sampler=sampler, next_sample=1)
+            self._plan = plan
+        start, times, sampler = plan["start"], plan["times"], plan["sampler"]
+        next_sample = plan["next_sample"]
         while next_sample < n_samples:
             info = stepper.step(self.mesh, state.face_first, state.line_vertices)
             state.time += info.dt
@@ -320,8 +351,10 @@ class VertexModel:
                     break
                 self._sample(sampler, info.dt)
                 next_sample += 1
+                plan["next_sample"] = next_sample
                 if progress is not None:
                     progress(state.time - start, duration)
+        self._plan = None
         notes = self._notes()
         return VertexResult(
             sampler.table(), list(self.t1_events), list(self.line_events), notes, state

@@ -140,6 +140,7 @@ def run_potts(
     scene: Scene,
     network: FoamNetwork,
     progress: Callable[[float, float], None] | None = None,
+    checkpoints: Any = None,
 ) -> ModelRun:
     """Rasterise ``network``, relax (when ``run.relax``) and run the Potts model.
 
@@ -151,6 +152,8 @@ def run_potts(
         Lengths in sqrt(foam.bubble_area); rasterised at ``potts.pixels_per_bubble``.
     progress : callable, optional
         ``progress(elapsed_mcs, duration_mcs)``.
+    checkpoints : compare.checkpoints.Checkpointer, optional
+        Restores a saved run before it starts and saves one after samples (times in MCS).
 
     Returns
     -------
@@ -209,12 +212,20 @@ def run_potts(
     sample_every = max(1, round(duration / scene["run.samples"]))
 
     def report(sample: dict[str, Any]) -> None:
+        samples.append(sample)
         if progress is not None:
             progress(sample["time"] - start_time, duration)
+        if checkpoints is not None:
+            gathered = {"start_time": start_time, "samples": samples}
+            checkpoints.after_sample(model, sample["time"] - start_time, gathered)
 
     start_time = model.state.time
-    first = model.sample()
-    samples = [first, *model.run(duration, sample_every, report)]
+    samples = [model.sample()]
+    resumed = checkpoints.restore(model) if checkpoints is not None else None
+    if resumed:
+        start_time, samples = resumed["start_time"], list(resumed["samples"])
+    # The samples so far fall every sample_every MCS: the rest of the run samples on that grid.
+    model.run(duration - (len(samples) - 1) * sample_every, sample_every, report)
     events = _t1_table(model, start_time, scene["potts.flicker_time"])
     trajectory = _trajectory(samples, start_time, model, events)
     forces = trajectory["driving_force"].to_numpy()

@@ -68,6 +68,7 @@ def run_vertex(
     scene: Scene,
     network: FoamNetwork,
     progress: Callable[[float, float], None] | None = None,
+    checkpoints: Any = None,
 ) -> ModelRun:
     """Relax (when ``run.relax``) and run the vertex model on ``network`` as ``scene`` says.
 
@@ -78,6 +79,8 @@ def run_vertex(
         Lengths in sqrt(foam.bubble_area), the vertex model's length unit.
     progress : callable, optional
         ``progress(elapsed_s, duration_s)``.
+    checkpoints : compare.checkpoints.Checkpointer, optional
+        Restores a saved run before it starts and saves one after samples (times in s).
 
     Returns
     -------
@@ -142,6 +145,11 @@ def run_vertex(
     def report_progress(elapsed: float, total: float) -> None:
         if progress is not None:
             progress(elapsed * units.time, total * units.time)
+        if checkpoints is not None:
+            checkpoints.after_sample(model, elapsed * units.time)
+
+    if checkpoints is not None:
+        checkpoints.restore(model)
 
     result = model.run(duration, scene["run.samples"], report_progress)
     notes.extend(result.notes)

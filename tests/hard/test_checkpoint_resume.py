@@ -1,0 +1,134 @@
+"""A ``foam run`` killed with SIGKILL and resumed gives the uninterrupted run's outputs, bit for bit.
+
+The killed run is a real subprocess; the kill comes at a random moment after its first
+checkpoint (``--checkpoint-every``), while it still runs. The reference is the same command
+without checkpoints, run in this process: the outputs (summary but its wall time, trajectory,
+T1 events) must be equal as written, to the last digit.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from compare.checkpoints import CHECKPOINT_FILE, RESUME_FILE, partial_folder
+from compare.cli import EXIT_BAD_INPUT, main
+
+# Short runs of the quick scene (seconds); the checkpoint interval is a few samples.
+CASES = {
+    "vertex": ["--set", "run.duration=8", "--checkpoint-every", "0.5"],
+    "potts": ["--set", "run.duration=40", "--checkpoint-every", "2"],
+}
+WALL_KEYS = ("wall_seconds",)
+
+
+def _command(model: str, out: Path, *extra: str) -> list[str]:
+    return ["run", "quick", "--model", model, "--quiet", "--out", str(out), *extra]
+
+
+def _outputs(folder: Path) -> tuple[dict, str, str]:
+    summary = json.loads((folder / "summary.json").read_text())
+    for key in WALL_KEYS:
+        summary.pop(key)
+    trajectory = (folder / "trajectory.csv").read_text()
+    return summary, trajectory, (folder / "t1_events.csv").read_text()
+
+
+def _kill_after_a_checkpoint(arguments: list[str], out: Path, latest: float) -> None:
+    """Start ``foam`` and SIGKILL it at a random moment (up to ``latest`` s) after its first
+    checkpoint; fail if it finished first."""
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    process = subprocess.Popen([sys.executable, "-m", "compare", *arguments], env=env)
+    checkpoint = partial_folder(out) / CHECKPOINT_FILE
+    deadline = time.monotonic() + 120
+    while not checkpoint.exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    delay = np.random.default_rng().uniform(0.0, latest)
+    time.sleep(delay)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert process.returncode == -signal.SIGKILL, "the run ended before it could be killed"
+    assert not out.exists() and checkpoint.exists()
+
+
+@pytest.mark.parametrize("model", sorted(CASES))
+def test_a_killed_run_resumes_to_the_uninterrupted_outputs(model, tmp_path):
+    reference = tmp_path / "reference"
+    settings = CASES[model][:2]
+    start = time.perf_counter()
+    assert main(_command(model, reference, *settings)) == 0
+    wall = time.perf_counter() - start
+    killed = tmp_path / "killed"
+    # Killed within the first ~40 % of the reference's wall time after the first checkpoint:
+    # the run (with an interpreter to start) cannot have finished by then.
+    _kill_after_a_checkpoint(_command(model, killed, *CASES[model]), killed, 0.4 * wall)
+    saved = json.loads((partial_folder(killed) / RESUME_FILE).read_text())
+    assert saved["model"] == model
+    assert main(["run", "--resume", str(partial_folder(killed)), "--quiet"]) == 0
+    assert not partial_folder(killed).exists()
+    assert not (killed / CHECKPOINT_FILE).exists() and not (killed / RESUME_FILE).exists()
+    expected, got = _outputs(reference), _outputs(killed)
+    assert got[0] == expected[0]
+    assert got[1] == expected[1], "trajectories differ"
+    assert got[2] == expected[2], "T1 events differ"
+
+
+def test_checkpointing_does_not_change_the_run(tmp_path):
+    # The same run with checkpoints, not killed: the outputs of the run without.
+    plain, saving = tmp_path / "plain", tmp_path / "saving"
+    settings = ["--set", "run.duration=4", "--set", "run.transient=1"]
+    assert main(_command("vertex", plain, *settings)) == 0
+    assert main(_command("vertex", saving, *settings, "--checkpoint-every", "0.25")) == 0
+    assert _outputs(plain) == _outputs(saving)
+
+
+@pytest.fixture(scope="module")
+def unfinished(tmp_path_factory):
+    """The partial folder of a vertex run killed after its first checkpoint."""
+    out = tmp_path_factory.mktemp("resume") / "run"
+    arguments = _command("vertex", out, "--set", "run.duration=8", "--checkpoint-every", "0.5")
+    _kill_after_a_checkpoint(arguments, out, 0.0)
+    return partial_folder(out)
+
+
+@pytest.mark.parametrize(
+    ("arguments", "named"),
+    [
+        (["default"], "another scene"),
+        (["--set", "foam.seed=2"], "another scene"),
+        (["--model", "potts"], "vertex model"),
+    ],
+)
+def test_a_resume_of_another_run_is_refused(unfinished, arguments, named, capsys):
+    before = sorted(p.name for p in unfinished.iterdir())
+    assert main(["run", *arguments, "--resume", str(unfinished), "--quiet"]) == EXIT_BAD_INPUT
+    message = capsys.readouterr().err.strip()
+    assert named in message and "\n" not in message
+    assert sorted(p.name for p in unfinished.iterdir()) == before
+
+
+def test_a_resume_folder_of_another_version_is_refused(unfinished, capsys, tmp_path):
+    copy = tmp_path / "copy.partial"
+    copy.mkdir()
+    record = json.loads((unfinished / RESUME_FILE).read_text())
+    (copy / RESUME_FILE).write_text(json.dumps({**record, "version": "0.0.1"}))
+    (copy / CHECKPOINT_FILE).write_bytes((unfinished / CHECKPOINT_FILE).read_bytes())
+    assert main(["run", "--resume", str(copy), "--quiet"]) == EXIT_BAD_INPUT
+    assert "0.0.1" in capsys.readouterr().err
+    assert not (tmp_path / "copy").exists()
+
+
+def test_a_fresh_run_does_not_overwrite_unfinished_checkpoints(unfinished, capsys):
+    out = unfinished.with_name(unfinished.name.removesuffix(".partial"))
+    command = _command("vertex", out, "--set", "run.duration=8", "--checkpoint-every", "0.5")
+    assert main(command) == EXIT_BAD_INPUT
+    assert "--resume" in capsys.readouterr().err
+    assert (unfinished / CHECKPOINT_FILE).exists()
