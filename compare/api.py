@@ -34,6 +34,7 @@ __all__ = [
     "validity",
     "FLUX_TOLERANCE",
     "FLUX_NOISE_ERRORS",
+    "check_scene",
 ]
 
 MODELS = ("vertex", "potts")
@@ -122,6 +123,103 @@ def validity(model_run: ModelRun, stats: WindowStats) -> tuple[str, str]:
             "accepted (Potts: lower potts.area_stiffness or raise potts.temperature)"
         )
     return "", ""
+
+
+# Refused up front (check_scene): v0 beyond this many velocity units U (the vertex network breaks
+# from about 18 U; speeds of 1e154 U overflow their squares), and runs that need more than
+# MAX_STEPS vertex steps by the step rule's own bounds (days of CPU at ~1e4 steps/s).
+MAX_REDUCED_VELOCITY = 1.0e4
+MAX_STEPS = 1.0e9
+MAX_MCS = 1.0e8  # Potts: ~7 hours at the 4000 MCS/s of the quick lattice on one core
+
+
+def _check_potts_duration(scene: Scene) -> None:
+    """The Potts run, in whole MCS, must hold a window of >= 3 MCS and at most MAX_MCS."""
+    timed, _ = model_time_scene(scene, "potts")
+    duration, transient = timed["run.duration"], timed["run.transient"]
+    what = f"run.duration = {scene['run.duration']!r} ({scene['run.duration_unit']})"
+    if duration - transient < 3.0:
+        raise SceneError(
+            f"{what} is not allowed: it is {duration:.3g} MCS, its window after run.transient "
+            f"{transient:.3g} MCS shorter than 3 MCS (one sample per MCS at most); expected a "
+            "longer run.duration or a lower effects.flow.velocity"
+        )
+    if duration > MAX_MCS:
+        raise SceneError(
+            f"{what} is not allowed: it is {duration:.3g} MCS, expected at most {MAX_MCS:.0g}"
+        )
+
+
+def check_scene(scene: Scene, model: str) -> None:
+    """Refuse, before any work, a scene that ``model`` cannot run (a :class:`SceneError`).
+
+    - vertex: the reduced units (length sqrt(A), velocity, time, gas modulus) must be finite and
+      positive, as must v0 in them (``foam.gap = 1e300`` overflows them);
+    - vertex with a flow and a large bubble: the line L sits half a box from the LB centroid
+      and is re-walked when the LB rim comes within half a bubble of it, so half the box along
+      the flow must exceed the LB radius sqrt(area_ratio / pi) plus one small bubble, or L
+      would be re-walked at every sample (``foam.nx`` too small);
+    - vertex: v0 at most :data:`MAX_REDUCED_VELOCITY` U, and at most :data:`MAX_STEPS` steps by
+      the step rule's bounds (dt <= ``vertex.dt_max``, v0 dt <= max_displacement epsilon).
+    """
+    _adapter(model)
+    if model == "potts":
+        _check_potts_duration(scene)
+        return
+    from .adapters.vertex import scene_units
+    from .foam.hexagonal import hexagonal_box
+    from .schema.core import T1
+
+    keys = "foam.bubble_area, foam.gap, effects.tension, effects.friction"
+    try:
+        units = scene_units(scene)
+        values = {"velocity": units.velocity, "time": units.time, "pressure": units.pressure}
+        if scene.has("effects.pressure"):
+            modulus = units.gas_modulus(scene["effects.pressure.reference_pressure"])
+            values["gas modulus"] = modulus
+        if scene.has("effects.flow"):
+            values["v0"] = scene["effects.flow.velocity"] / units.velocity
+    except (OverflowError, ZeroDivisionError, ValueError) as error:
+        raise SceneError(
+            f"the vertex model's reduced units cannot be formed from {keys}: {error}"
+        ) from None
+    for name, value in values.items():
+        if not (np.isfinite(value) and (value > 0 or name == "v0" and value == 0)):
+            raise SceneError(
+                f"the vertex model's reduced {name} = {value!r} is not allowed: {keys} must give "
+                "finite, positive units"
+            )
+    v0 = values.get("v0", 0.0)
+    if v0 > MAX_REDUCED_VELOCITY:
+        raise SceneError(
+            f"effects.flow.velocity = {scene['effects.flow.velocity']!r} m/s is not allowed: it is "
+            f"{v0:.3g} U (U = {units.velocity:.3g} m/s from {keys}), expected <= "
+            f"{MAX_REDUCED_VELOCITY:g} U (18 U already breaks the default foam's network)"
+        )
+    epsilon = scene["effects.t1.epsilon"] if scene.has("effects.t1") else T1["epsilon"].default
+    duration, _ = model_time_scene(scene, model)
+    reduced = duration["run.duration"] / units.time
+    dt_bound = scene["vertex.dt_max"]
+    if v0 > 0:
+        dt_bound = min(dt_bound, scene["vertex.max_displacement"] * epsilon / v0)
+    if reduced / dt_bound > MAX_STEPS:
+        raise SceneError(
+            f"run.duration = {scene['run.duration']!r} ({scene['run.duration_unit']}) is not "
+            f"allowed: it is {reduced:.3g} reduced times, at least {reduced / dt_bound:.3g} steps "
+            f"of dt <= vertex.dt_max (and <= vertex.max_displacement * epsilon / v0); expected at "
+            f"most {MAX_STEPS:.0g} steps: shorten run.duration or check the units ({keys})"
+        )
+    if scene.has("effects.flow") and scene.has("large_bubble"):
+        half_box = 0.5 * float(hexagonal_box(scene["foam.nx"], scene["foam.ny"])[0])
+        radius = float(np.sqrt(scene["large_bubble.area_ratio"] / np.pi))
+        if half_box < radius + 1.0:
+            nx = int(np.ceil(2 * (radius + 1.0) / (half_box * 2 / scene["foam.nx"])))
+            raise SceneError(
+                f"foam.nx = {scene['foam.nx']} is not allowed with large_bubble.area_ratio = "
+                f"{scene['large_bubble.area_ratio']:g}: the line L, half a box ({half_box:.2f} "
+                f"bubble sizes) from the LB centroid, must clear the LB radius ({radius:.2f}) by "
+                f"one bubble; expected foam.nx >= {nx}"
+            )
 
 
 def _version() -> str:
@@ -237,6 +335,7 @@ def run(
         scene = load_scene(scene, overrides)
     elif overrides:
         scene = scene.with_overrides(overrides)
+    check_scene(scene, model)
     start = time.perf_counter()
     network = build_foam(scene)
     timed, time_per_unit = model_time_scene(scene, model)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 from pathlib import Path
 
@@ -166,13 +167,38 @@ def _write_run(work: Path, result, model: str, name: str) -> None:
         write_figure(work / "final.png", result.model_run.draw, title)
 
 
+def _interrupt(signum: int, _frame) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
+    from . import api
+    from .checkpoints import partial_folder
+
+    scene, model, out, every, resume = _run_target(args)
+    api.check_scene(scene, model)
+    # SIGTERM (a scheduler, `timeout`) unwinds like Ctrl-C: no temporary folder is left behind,
+    # and a checkpointed run keeps its partial folder to resume.
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        return _run(args, scene, model, out, every, resume)
+    except KeyboardInterrupt as error:
+        kept = ""
+        if every is not None and (resume or partial_folder(out)).exists():
+            folder = resume or partial_folder(out)
+            kept = f"; its checkpoints are kept: continue with `foam run --resume {folder}`"
+        print(f"foam: interrupted ({error or 'Ctrl-C'}){kept}", file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace, scene, model: str, out: Path, every, resume) -> int:
     from . import api
     from .checkpoints import checkpointed_directory
     from .outputs import atomic_directory
     from .scene import SceneError
 
-    scene, model, out, every, resume = _run_target(args)
     name = Path(scene.source).stem
     total = api.model_time_scene(scene, model)[0]["run.duration"]
     if every is None:

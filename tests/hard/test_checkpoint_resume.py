@@ -3,7 +3,7 @@
 The killed run is a real subprocess; the kill comes at a random moment after its first
 checkpoint (``--checkpoint-every``), while it still runs. The reference is the same command
 without checkpoints, run in this process: the outputs (summary but its wall time, trajectory,
-T1 events) must be equal as written, to the last digit.
+T1 events) must be equal as written, to the last digit; so checkpointing itself changes nothing.
 """
 
 from __future__ import annotations
@@ -79,15 +79,6 @@ def test_a_killed_run_resumes_to_the_uninterrupted_outputs(model, tmp_path):
     assert got[0] == expected[0]
     assert got[1] == expected[1], "trajectories differ"
     assert got[2] == expected[2], "T1 events differ"
-
-
-def test_checkpointing_does_not_change_the_run(tmp_path):
-    # The same run with checkpoints, not killed: the outputs of the run without.
-    plain, saving = tmp_path / "plain", tmp_path / "saving"
-    settings = ["--set", "run.duration=4", "--set", "run.transient=1"]
-    assert main(_command("vertex", plain, *settings)) == 0
-    assert main(_command("vertex", saving, *settings, "--checkpoint-every", "0.25")) == 0
-    assert _outputs(plain) == _outputs(saving)
 
 
 @pytest.fixture(scope="module")
