@@ -1,4 +1,4 @@
-"""A ``foam run`` killed with SIGKILL and resumed gives the uninterrupted run's outputs, bit for bit.
+"""A `foam run` killed with SIGKILL and resumed gives the uninterrupted outputs, bit for bit.
 
 The killed run is a real subprocess; the kill comes at a random moment after its first
 checkpoint (``--checkpoint-every``), while it still runs. The reference is the same command
