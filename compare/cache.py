@@ -5,6 +5,11 @@ which is atomic on POSIX and Windows: a reader (or a sweep restarted after a kil
 whole file or none. A file that cannot be parsed, or that does not hold what its name promises (the
 same key, scene and model), is never trusted: it counts as missing and the run is recomputed.
 
+A record that is already complete (it loads as this very run) is never replaced: the first
+complete result of a run wins, so a sweep that computed the same run at the same time (or a
+run that returned less) cannot overwrite it. The new file is linked into place with ``os.link``,
+which fails rather than replace; only a corrupt or mismatched file is replaced.
+
 Leftover ``.*.tmp`` files come from a process killed while writing; they are harmless and are not
 removed automatically, because another sweep sharing the folder may be writing them right now.
 """
@@ -121,8 +126,15 @@ class RunCache:
 
     def store(
         self, key: str, scene: Mapping[str, Any], model: str, summary: Mapping[str, Any]
-    ) -> None:
-        """Write run ``key`` atomically: a temporary file in the folder, then ``os.replace``."""
+    ) -> dict[str, Any]:
+        """Write run ``key`` atomically, unless the folder already holds its complete record.
+
+        Returns
+        -------
+        dict
+            The summary the cache now holds for this run: ``summary``, or the record that was
+            there first (which is kept).
+        """
         record = {
             "format": FORMAT,
             "key": key,
@@ -138,7 +150,21 @@ class RunCache:
                 stream.write(text)
                 stream.flush()
                 os.fsync(stream.fileno())
-            os.replace(temporary, self.path(key))
-        except BaseException:
+            while True:
+                try:
+                    os.link(temporary, self.path(key))  # never replaces an existing file
+                    return record["summary"]
+                except FileExistsError:
+                    kept, status = self.load(key, scene, model)
+                    if status is CacheStatus.HIT:
+                        return kept
+                    # A corrupt or mismatched file: replace it, then check nobody raced us.
+                    self.path(key).unlink(missing_ok=True)
+                except OSError:  # no hard links on this file system: check, then replace
+                    kept, status = self.load(key, scene, model)
+                    if status is CacheStatus.HIT:
+                        return kept
+                    os.replace(temporary, self.path(key))
+                    return record["summary"]
+        finally:
             Path(temporary).unlink(missing_ok=True)
-            raise

@@ -76,6 +76,7 @@ __all__ = [
     "SweepError",
     "SweepConfigError",
     "RunFailure",
+    "failed_summary",
     "CorruptCacheWarning",
     "default_cache_dir",
     "add_sweep_arguments",
@@ -84,6 +85,24 @@ __all__ = [
 Runner = Callable[[dict[str, Any], str], dict[str, Any]]
 # (spec, ("ok", summary, seconds)) or (spec, ("error", message, traceback_text))
 Outcome = tuple[str, Any, Any]
+
+
+def failed_summary(failure: RunFailure) -> dict[str, Any]:
+    """The entry of a failed run in the results of ``run_many(..., on_failure="report")``.
+
+    ``verdict`` is "failed" and ``migrating`` False, so a threshold search that skips runs
+    whose verdict is not "plug" or "migrating" treats it as no evidence.
+    """
+    return {
+        "model": failure.model,
+        "scene_source": failure.scene_source,
+        "key": failure.key,
+        "failed": True,
+        "verdict": "failed",
+        "invalid_reason": f"the run failed: {failure.message}",
+        "migrating": False,
+        "error": failure.message,
+    }
 
 
 def _version() -> str:
@@ -146,6 +165,8 @@ class SweepStats:
         Cache files that were unreadable (or described another run) and were recomputed.
     run_seconds : float
         Wall-clock seconds spent inside the runner, summed over the computed runs (s).
+    failures : list of RunFailure
+        The runs that raised, or whose worker died twice (once, then alone on a retry).
     """
 
     total: int = 0
@@ -154,6 +175,7 @@ class SweepStats:
     failed: int = 0
     corrupt: list[str] = field(default_factory=list)
     run_seconds: float = 0.0
+    failures: list[RunFailure] = field(default_factory=list)
 
 
 class SweepResults(list):
@@ -381,6 +403,7 @@ def run_many(
     cache_dir: str | os.PathLike[str] | None = None,
     runner: Runner | None = None,
     progress: bool = True,
+    on_failure: str = "raise",
 ) -> SweepResults:
     """Run every spec (in parallel), reusing cached results; summaries in the order of ``specs``.
 
@@ -399,20 +422,30 @@ def run_many(
         Top-level function ``(scene_dict, model) -> summary dict``; default :func:`default_runner`.
     progress : bool
         Show a tqdm bar of runs done and left (cached runs count as done at once).
+    on_failure : {"raise", "report"}
+        What a failed run does once every other run has finished (and been cached): raise a
+        :class:`SweepError`, or stand in the results as :func:`failed_summary` (``verdict``
+        "failed"), listed in ``stats.failures``. A run whose worker process dies is retried
+        once, alone in a fresh pool; it fails only if it kills that worker too.
 
     Returns
     -------
     SweepResults
         A list of summary dicts (as they read back from JSON: NaN is None, tuples are lists), one
-        per spec, with ``.stats`` (a :class:`SweepStats`).
+        per spec, with ``.stats`` (a :class:`SweepStats`). A run already complete in the cache
+        is never overwritten (:meth:`RunCache.store`): its cached summary is the one returned.
 
     Raises
     ------
     SweepError
-        After every run has finished, when some of them raised; the others are cached.
+        With ``on_failure="raise"``, after every run has finished, when some of them failed.
     SweepConfigError
         For a bad ``workers``, ``scheduler`` or ``runner``, or dask not installed.
     """
+    if on_failure not in ("raise", "report"):
+        raise SweepConfigError(
+            f"on_failure = {on_failure!r} is not allowed: expected 'raise' or 'report'"
+        )
     specs = list(specs)
     for spec in specs:
         if not isinstance(spec, RunSpec):
@@ -459,16 +492,19 @@ def run_many(
         for spec, (status, value, detail) in outcomes:
             if status == "ok":
                 if cache is not None:
-                    cache.store(spec.key, spec.scene.to_dict(), spec.model, value)
+                    value = cache.store(spec.key, spec.scene.to_dict(), spec.model, value)
                 done[spec.key] = value
                 stats.computed += 1
                 stats.run_seconds += detail
             else:
-                failures.append(RunFailure(spec.key, spec.model, spec.scene.source, value, detail))
+                failure = RunFailure(spec.key, spec.model, spec.scene.source, value, detail)
+                failures.append(failure)
+                stats.failures.append(failure)
+                done[spec.key] = failed_summary(failure)
                 stats.failed += 1
             bar.update(1)
             bar.set_postfix(cached=stats.cached, failed=stats.failed, refresh=False)
-    if failures:
+    if failures and on_failure == "raise":
         raise SweepError(failures, stats)
     return SweepResults((copy.deepcopy(done[spec.key]) for spec in specs), stats)
 

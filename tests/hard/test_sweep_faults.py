@@ -1,0 +1,133 @@
+"""Faults in sweeps: workers that really die (``os._exit`` in a spawn pool), and a cache that
+keeps its first complete result of a run.
+
+The runners are synthetic (milliseconds) and top-level, so spawned workers can import them; they
+count their calls with one file per call in a folder named by an environment variable, which the
+workers inherit.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import uuid
+from pathlib import Path
+
+import pytest
+
+from compare.cache import RunCache
+from compare.scene import load_scene
+from compare.sweep import RunSpec, SweepError, run_many
+
+CALLS = "FOAMFLOW_TEST_FAULT_CALLS"
+DOOMED_SEED = 2
+
+
+def _log_call(scene: dict) -> int:
+    """Leave one file per call; return how many calls this seed had before this one."""
+    folder = Path(os.environ[CALLS])
+    seed = scene["foam"]["seed"]
+    before = len(list(folder.glob(f"{seed}-*")))
+    (folder / f"{seed}-{uuid.uuid4().hex}").touch()
+    return before
+
+
+def _summary(scene: dict, model: str) -> dict:
+    return {"model": model, "seed": scene["foam"]["seed"], "verdict": "plug", "migrating": False}
+
+
+def dies_once_runner(scene: dict, model: str) -> dict:
+    if _log_call(scene) == 0 and scene["foam"]["seed"] == DOOMED_SEED:
+        os._exit(9)  # the worker dies on its first attempt only (a transient out-of-memory)
+    return _summary(scene, model)
+
+
+def always_dies_runner(scene: dict, model: str) -> dict:
+    _log_call(scene)
+    if scene["foam"]["seed"] == DOOMED_SEED:
+        os._exit(9)
+    return _summary(scene, model)
+
+
+def _specs(seeds=(0, 1, 2, 3)) -> list[RunSpec]:
+    return [RunSpec(load_scene("quick", [f"foam.seed={seed}"]), "vertex") for seed in seeds]
+
+
+@pytest.fixture
+def calls(tmp_path, monkeypatch) -> Path:
+    folder = tmp_path / "calls"
+    folder.mkdir()
+    monkeypatch.setenv(CALLS, str(folder))
+    return folder
+
+
+def _attempts(calls: Path, seed: int) -> int:
+    return len(list(calls.glob(f"{seed}-*")))
+
+
+def test_a_worker_that_dies_once_is_retried_and_its_run_succeeds(calls, tmp_path):
+    specs = _specs()
+    results = run_many(specs, workers=2, runner=dies_once_runner, progress=False)
+    assert [r["seed"] for r in results] == [0, 1, 2, 3]
+    assert results.stats.failed == 0 and results.stats.computed == 4
+    assert _attempts(calls, DOOMED_SEED) == 2
+
+
+def test_a_worker_that_dies_twice_is_reported_failed_in_the_results(calls, tmp_path):
+    specs, cache = _specs(), tmp_path / "cache"
+    results = run_many(
+        specs, workers=2, cache_dir=cache, runner=always_dies_runner, progress=False,
+        on_failure="report",
+    )  # fmt: skip
+    assert _attempts(calls, DOOMED_SEED) == 2  # the first attempt and one retry, no more
+    failed = results[DOOMED_SEED]
+    assert failed["verdict"] == "failed" and failed["failed"] and not failed["migrating"]
+    assert "worker process died" in failed["invalid_reason"]
+    assert [f.key for f in results.stats.failures] == [specs[DOOMED_SEED].key]
+    assert all(r["verdict"] == "plug" for i, r in enumerate(results) if i != DOOMED_SEED)
+    # Only the finished runs are cached: the failure is not, and is tried again next time.
+    assert sorted(p.stem for p in cache.glob("*.json")) == sorted(
+        s.key for i, s in enumerate(specs) if i != DOOMED_SEED
+    )
+    # The default raises once every other run is done; the finished ones come from the cache.
+    # (Two runs left, the doomed one and a new one: a single run left would run in this
+    # process, not in a pool, and its death would end the sweep itself.)
+    doomed = specs + _specs((DOOMED_SEED + 10,))
+    with pytest.raises(SweepError, match="worker process died") as raised:
+        run_many(doomed, workers=2, cache_dir=cache, runner=always_dies_runner, progress=False)
+    assert raised.value.stats.cached == 3 and raised.value.stats.failed == 1
+
+
+def test_a_complete_cached_result_is_never_overwritten(tmp_path):
+    cache = RunCache(tmp_path)
+    spec = _specs((5,))[0]
+    scene = spec.scene.to_dict()
+    complete = {"verdict": "plug", "lb_relative_velocity": 0.01, "migrating": False}
+    assert cache.store(spec.key, scene, "vertex", complete) == complete
+    first = cache.path(spec.key).read_text()
+    partial = {"verdict": "plug"}  # e.g. from a sweep that computed the same run at once
+    assert cache.store(spec.key, scene, "vertex", partial) == complete
+    assert cache.path(spec.key).read_text() == first
+    assert not list(tmp_path.glob(".*.tmp"))
+    # A corrupt file is no complete result: it is replaced.
+    cache.path(spec.key).write_text('{"format": 1, "summ')
+    assert cache.store(spec.key, scene, "vertex", partial) == partial
+    assert json.loads(cache.path(spec.key).read_text())["summary"] == partial
+
+
+def racing_runner(scene: dict, model: str) -> dict:
+    """Another sweep finishes the same run first (writing the cache), then this one returns
+    less."""
+    spec = RunSpec(load_scene("quick", ["foam.seed=7"]), model)
+    complete = {"verdict": "migrating", "migrating": True, "lb_relative_velocity": 0.02}
+    RunCache(os.environ["FOAMFLOW_TEST_CACHE"]).store(spec.key, scene, model, complete)
+    return {"verdict": "plug"}
+
+
+def test_a_sweep_returns_the_cached_result_that_was_there_first(tmp_path, monkeypatch):
+    monkeypatch.setenv("FOAMFLOW_TEST_CACHE", str(tmp_path))
+    specs = _specs((7,))
+    results = run_many(specs, workers=1, cache_dir=tmp_path, runner=racing_runner, progress=False)
+    assert results[0]["verdict"] == "migrating"
+    stored = json.loads(RunCache(tmp_path).path(specs[0].key).read_text())
+    assert stored["summary"] == results[0]
