@@ -86,12 +86,11 @@ def validity(model_run: ModelRun, stats: WindowStats) -> tuple[str, str]:
     """
     extra = model_run.summary_extra
     time_unit = model_run.units.get("time", "")
-    stops = (("network_invalid_at", "network broke"), ("lattice_invalid_at", "run stopped"))
-    for key, label in stops:
+    for key in ("network_invalid_at", "lattice_invalid_at"):
         when = extra.get(key)
         if when is not None:
             why = next((n for n in model_run.notes if "invalid" in n or "stopped" in n), "")
-            return "invalid", f"the {label} at t = {when:.4g} {time_unit} ({key}): {why}"
+            return "invalid", f"the model stopped the run ({key} = {when:.4g} {time_unit}): {why}"
     traj = model_run.trajectory
     window = traj[(traj["time"] >= stats.start) & (traj["time"] <= stats.end)]
     has_lb = bool(np.isfinite(window["lb_x"].to_numpy(float)).any())

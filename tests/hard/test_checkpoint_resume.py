@@ -123,3 +123,22 @@ def test_a_fresh_run_does_not_overwrite_unfinished_checkpoints(unfinished, capsy
     assert main(command) == EXIT_BAD_INPUT
     assert "--resume" in capsys.readouterr().err
     assert (unfinished / CHECKPOINT_FILE).exists()
+
+
+def test_sigterm_keeps_the_checkpoints_and_says_how_to_resume(tmp_path):
+    out = tmp_path / "run"
+    arguments = _command("vertex", out, "--set", "run.duration=8", "--checkpoint-every", "0.5")
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    process = subprocess.Popen(
+        [sys.executable, "-m", "compare", *arguments], env=env, stderr=subprocess.PIPE, text=True
+    )
+    checkpoint = partial_folder(out) / CHECKPOINT_FILE
+    deadline = time.monotonic() + 120
+    while not checkpoint.exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate()
+    assert process.returncode == 130
+    assert "--resume" in stderr and str(partial_folder(out)) in stderr
+    assert checkpoint.exists() and not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
