@@ -11,7 +11,7 @@ calls after every sample with the live model:
   bubble is one connected piece (periodic labelling), the areas add up to the lattice exactly.
 
 Then the verdict (:func:`compare.api.validity`) must be what the case expects, and an invalid
-one must say why.
+one must say why. Cases marked ``slow`` run with ``pytest -m validate tests/hard``.
 """
 
 from __future__ import annotations
@@ -95,7 +95,12 @@ def _run(model: str, overrides: list[str]):
     return run, stats, verdict or ("migrating" if stats.migrating else "plug"), reason, probe
 
 
-@pytest.mark.parametrize("name", sorted(CASES))
+def _marked(name: str):
+    slow = CASES[name].get("slow", False)
+    return pytest.param(name, marks=pytest.mark.validate if slow else ())
+
+
+@pytest.mark.parametrize("name", [_marked(name) for name in sorted(CASES)])
 def test_hard_case_keeps_its_invariants_and_its_verdict_is_honest(name):
     case = CASES[name]
     run, stats, verdict, reason, probe = _run(case["model"], case["overrides"])
