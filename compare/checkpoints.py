@@ -143,11 +143,6 @@ class Checkpointer:
             self._resumed = data
             self._next = (math.floor(data["time"] / self.every) + 1) * self.every
 
-    @property
-    def resumed_time(self) -> float | None:
-        """Model time of the checkpoint this run resumes from, or None for a fresh run."""
-        return None if self._resumed is None else float(self._resumed["time"])
-
     def restore(self, model: Any) -> dict[str, Any] | None:
         """Restore the saved checkpoint into ``model`` (built from the same scene).
 
@@ -226,7 +221,9 @@ def checkpointed_directory(
         write_atomically(partial / RESUME_FILE, (json.dumps(record, indent=2) + "\n").encode())
     try:
         yield partial
-    except discard_on:
+    except discard_on as error:
+        if isinstance(error, CheckpointError):
+            raise  # a checkpoint that cannot be continued here: keep the folder as it is
         shutil.rmtree(partial, ignore_errors=True)
         for folder in reversed(created[:-1]):
             _remove_if_empty(folder)

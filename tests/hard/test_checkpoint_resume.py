@@ -142,3 +142,14 @@ def test_sigterm_keeps_the_checkpoints_and_says_how_to_resume(tmp_path):
     assert "--resume" in stderr and str(partial_folder(out)) in stderr
     assert checkpoint.exists() and not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
+
+
+def test_a_damaged_checkpoint_is_refused_and_kept(unfinished, capsys, tmp_path):
+    copy = tmp_path / "damaged.partial"
+    copy.mkdir()
+    (copy / RESUME_FILE).write_bytes((unfinished / RESUME_FILE).read_bytes())
+    (copy / CHECKPOINT_FILE).write_bytes((unfinished / CHECKPOINT_FILE).read_bytes()[:100])
+    assert main(["run", "--resume", str(copy), "--quiet"]) == EXIT_BAD_INPUT
+    assert "cannot be read" in capsys.readouterr().err
+    assert sorted(p.name for p in copy.iterdir()) == [CHECKPOINT_FILE, RESUME_FILE]
+    assert not (tmp_path / "damaged").exists()
