@@ -146,6 +146,11 @@ def _run_target(args: argparse.Namespace):
             f"of the {saved['model']} model"
         )
     out = folder.with_name(folder.name.removesuffix(".partial"))
+    if args.out is not None and Path(args.out).resolve() != out.resolve():
+        raise CheckpointError(
+            f"--out {str(args.out)!r} is not allowed with --resume {str(folder)!r}: that run "
+            f"writes to {str(out)!r}"
+        )
     return scene, saved["model"], out, every or saved["checkpoint_every"], folder
 
 

@@ -96,6 +96,7 @@ def unfinished(tmp_path_factory):
         (["default"], "another scene"),
         (["--set", "foam.seed=2"], "another scene"),
         (["--model", "potts"], "vertex model"),
+        (["--out", "elsewhere"], "writes to"),
     ],
 )
 def test_a_resume_of_another_run_is_refused(unfinished, arguments, named, capsys):
