@@ -307,6 +307,10 @@ class VertexModel:
     ) -> VertexResult:
         """Advance by ``duration`` [reduced time], sampling ``n_samples`` rows (both ends included).
 
+        After :meth:`restore` of a checkpoint taken during a run (from ``progress``), call it
+        with that run's ``duration`` and ``n_samples``: it continues from the checkpoint, with
+        the uninterrupted run's sample times, and returns all of that run's samples.
+
         Parameters
         ----------
         progress : callable, optional
