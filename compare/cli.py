@@ -35,6 +35,11 @@ def _scene_args(parser: argparse.ArgumentParser, optional_scene: bool = False) -
     parser.add_argument("--out", type=Path, help="output folder (created atomically)")
     parser.add_argument("--force", action="store_true", help="replace an existing --out folder")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--progress",
+        action="store_true",
+        help="show progress bars even when the output is not a terminal",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -66,15 +71,48 @@ def build_parser() -> argparse.ArgumentParser:
         "--quick", action="store_true", help="a coarse version (fewer, shorter runs)"
     )
     add_sweep_arguments(compare)
-    threshold = commands.add_parser("threshold", help="bracket and bisect one model's threshold")
+    threshold = commands.add_parser(
+        "threshold", help="measure one model's threshold: p(v0) = 1/2 with its 95 % interval"
+    )
     _scene_args(threshold)
     threshold.add_argument("--model", choices=("vertex", "potts"), default="vertex")
     add_sweep_arguments(threshold)
     bench = commands.add_parser("bench", help="run the benchmarks in benchmarks/ (source tree)")
     bench.add_argument("--quick", action="store_true", help="small sizes only")
     bench.add_argument("names", nargs="*", help="benchmark names (default: all), e.g. vertex_step")
-    commands.add_parser("scenes", help="list the built-in scenes")
+    scenes = commands.add_parser("scenes", help="list the built-in scenes")
+    scenes.add_argument(
+        "--show", metavar="NAME", help="print one scene resolved with its defaults (TOML)"
+    )
+    _add_keys_command(commands)
+    study = commands.add_parser(
+        "study", help="long studies: box (threshold and velocity against box size)"
+    )
+    study.add_argument("kind", choices=("box",), help="which study")
+    _scene_args(study)
+    study.add_argument("--model", choices=("vertex", "potts"), default="vertex")
+    study.add_argument(
+        "--boxes", default="24x14,36x20,48x28", help="the ladder, NXxNY,... smallest first"
+    )
+    study.add_argument(
+        "--fixed-pressure",
+        action="store_true",
+        help="keep P0 (default: scale it with the box length)",
+    )
+    add_sweep_arguments(study)
     return parser
+
+
+def _add_keys_command(commands) -> None:
+    from .keys import FORMATS
+
+    keys = commands.add_parser(
+        "keys", help="every scene key: type, default, units, allowed range, role, meaning"
+    )
+    keys.add_argument(
+        "section", nargs="?", help="one section (foam, effects.t1, potts, ...) or 'effects'"
+    )
+    keys.add_argument("--format", choices=FORMATS, default="text", help="output format")
 
 
 def _overrides(args: argparse.Namespace) -> list[str]:
@@ -84,16 +122,58 @@ def _overrides(args: argparse.Namespace) -> list[str]:
     return overrides
 
 
-def _progress_bar(total: float, quiet: bool, label: str):
-    if quiet:
+def _progress_choice(args: argparse.Namespace) -> bool | None:
+    """--quiet: no bar; --progress: a bar; neither: a bar only on a terminal (None)."""
+    if args.quiet:
+        return False
+    return True if getattr(args, "progress", False) else None
+
+
+# The run bar counts in the scene's duration unit; 3 significant digits, and the wall-time
+# elapsed and remaining (tqdm's default prints the raw float and a rate in seconds per unit).
+RUN_BAR_FORMAT = (
+    "{desc}: {percentage:3.0f}%|{bar}| {n:.3g}/{total:.3g} {unit} [{elapsed}<{remaining}]"
+)
+MODEL_TIME_UNITS = {"vertex": "s", "potts": "MCS"}
+
+
+def _progress_bar(
+    total: float, show: bool | None, label: str, unit: str = "", per_unit: float = 1.0
+):
+    """A run's progress bar: ``(update, close)``; ``update(model_time, total_model_time)``.
+
+    Parameters
+    ----------
+    total : float
+        Length of the run in the unit the bar counts (flow lengths, or s / MCS).
+    show : bool or None
+        True: always; False: never; None: only when standard error is a terminal.
+    label : str
+        Text before the bar.
+    unit : str
+        What the bar counts, printed after the numbers.
+    per_unit : float
+        Model time of one counted unit (the callback reports model time).
+    """
+    if show is None:
+        show = sys.stderr.isatty()
+    if not show:
         return None, lambda: None
     from tqdm import tqdm
 
-    bar = tqdm(total=total, desc=label, unit="t", leave=True, dynamic_ncols=True)
+    bar = tqdm(
+        total=total,
+        desc=label,
+        unit=unit,
+        leave=True,
+        dynamic_ncols=True,
+        bar_format=RUN_BAR_FORMAT,
+        file=sys.stderr,
+    )
 
     def update(current: float, _total: float) -> None:
-        bar.n = min(current, total)
-        bar.refresh()
+        # tqdm redraws at most every mininterval (0.1 s) however often the run reports.
+        bar.update(min(current / per_unit, total) - bar.n)
 
     return update, bar.close
 
@@ -154,9 +234,6 @@ def _run_target(args: argparse.Namespace):
     return scene, saved["model"], out, every or saved["checkpoint_every"], folder
 
 
-_VERDICT_WORDS = {"plug": "plug flow", "migrating": "migrating", "invalid": "INVALID"}
-
-
 def _write_run(work: Path, result, model: str, name: str) -> None:
     from .outputs import write_figure, write_json
 
@@ -205,7 +282,6 @@ def _run(args: argparse.Namespace, scene, model: str, out: Path, every, resume) 
     from .scene import SceneError
 
     name = Path(scene.source).stem
-    total = api.model_time_scene(scene, model)[0]["run.duration"]
     if every is None:
         directory = atomic_directory(out, force=args.force)
     else:
@@ -216,8 +292,13 @@ def _run(args: argparse.Namespace, scene, model: str, out: Path, every, resume) 
         directory = checkpointed_directory(
             out, record, args.force, resume, discard_on=(RunStoppedError, SceneError)
         )
+    per_unit = api.model_time_scene(scene, model)[1]
+    unit = scene["run.duration_unit"]
+    unit = "flow lengths" if unit == "flow_length" else MODEL_TIME_UNITS[model]
     with directory as work:
-        update, close = _progress_bar(total, args.quiet, f"{model} {name}")
+        update, close = _progress_bar(
+            scene["run.duration"], _progress_choice(args), f"{model} {name}", unit, per_unit
+        )
         try:
             saving = {} if every is None else {"checkpoint_dir": work, "checkpoint_every": every}
             result = api.run(scene, model, progress=update, **saving)
@@ -240,9 +321,10 @@ def _run(args: argparse.Namespace, scene, model: str, out: Path, every, resume) 
 # What --quick changes: half the box, a coarser lattice, shorter runs, a coarser threshold and
 # fewer velocity-curve points. Kept in one place so the report can say what a quick comparison was.
 QUICK_SETTINGS = (
-    "compare.relative_precision=0.5",
-    "compare.max_runs=6",
-    "compare.velocity_factors=[1.5, 2.5, 4.0]",
+    "compare.relative_precision=0.3",
+    "compare.max_runs=12",
+    "compare.seeds_per_velocity=2",
+    "compare.velocity_factors=[1.4, 2.0, 2.8, 4.0]",
     "run.duration=10.0",
     "run.transient=2.5",
     "potts.pixels_per_bubble=49",
@@ -251,8 +333,8 @@ QUICK_SETTINGS = (
 
 def quick_overrides(scene) -> list[str]:
     """Overrides that make ``scene`` a coarse comparison (about 2 minutes on 2 cores)."""
-    nx = max(8, scene["foam.nx"] // 2)
-    ny = max(6, scene["foam.ny"] // 2)
+    nx = max(12, scene["foam.nx"] // 2)
+    ny = max(8, scene["foam.ny"] // 2)
     if scene["foam.kind"] == "hexagonal":
         ny += ny % 2
     out = [f"foam.nx={nx}", f"foam.ny={ny}", *QUICK_SETTINGS]
@@ -261,8 +343,8 @@ def quick_overrides(scene) -> list[str]:
         # 1 m/s: it spans half the box across); the size scan takes it and half of it.
         ratio = min(scene["large_bubble.area_ratio"], nx * ny / 16)
         out.append(f"large_bubble.area_ratio={ratio}")
-        # An LB of 3 did not migrate up to 1.92 m/s in the 12 x 8 box: scan 2/3 of it, at least 4.
-        out.append(f"compare.area_ratios={[max(4.0, 2 * ratio / 3), ratio]}")
+        # One size: an exponent needs 4 sizes over 3x in D/d, far beyond a quick comparison.
+        out.append(f"compare.area_ratios={[ratio]}")
     if scene["run.duration_unit"] == "model_time":
         out = [o for o in out if not o.startswith("run.")]
     return out
@@ -272,7 +354,7 @@ def _sweep_options(args: argparse.Namespace):
     from .experiments import SweepOptions
 
     cache = None if args.no_cache else str(args.cache_dir)
-    return SweepOptions(args.workers, args.scheduler, cache, progress=not args.quiet)
+    return SweepOptions(args.workers, args.scheduler, cache, progress=_progress_choice(args))
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -290,12 +372,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
         comparison = compare_models(scene, _sweep_options(args))
         write_report(comparison, work)
     for model, result in comparison.models.items():
-        lo, hi = result.threshold.bracket
         print(
-            f"{model}: v_threshold = {result.threshold.v_threshold:.4g} "
-            f"{result.units.get('velocity', '')} (bracket {lo:.4g} .. {hi:.4g}), "
-            f"{result.n_runs} runs"
+            f"{model}: {threshold_sentence(result.threshold, result.units)}, {result.n_runs} runs"
         )
+        if not result.threshold.measured:
+            print(
+                f"warning: {model}: no threshold measured ({result.threshold.reason}); "
+                "the report shows its runs",
+                file=sys.stderr,
+            )
     print(f"report in {out}/index.html ({comparison.wall_seconds:.0f} s)")
     return 0
 
@@ -319,13 +404,28 @@ def cmd_threshold(args: argparse.Namespace) -> int:
             "scene": scene.to_dict(),
         }
         write_json(work / "threshold.json", data)
-    lo, hi = result.bracket
-    print(
-        f"{args.model} on {name}: v_threshold = {result.v_threshold:.4g} "
-        f"(bracket {lo:.4g} .. {hi:.4g}, +-{100 * result.relative_uncertainty:.0f} %), "
-        f"{len(result.runs)} runs; {out}/threshold.json"
-    )
+    print(f"{args.model} on {name}: {threshold_sentence(result)}; {out}/threshold.json")
     return 0
+
+
+def threshold_sentence(result, units: dict | None = None) -> str:
+    """One line: v_th with its 95 % interval and width, or why it was not measured."""
+    unit = (units or {}).get("velocity", "")
+    unit = f" {unit}" if unit else ""
+    runs = f"{len(result.runs)} threshold runs"
+    if not result.measured:
+        return f"threshold not measured: {result.reason} ({runs})"
+    lo, hi = result.interval
+    fit = result.fit
+    width = (
+        f"a step (width factor <= {math.exp(2 * fit.log_width_upper):.3g})"
+        if fit.separated
+        else f"width factor {fit.width_ratio:.3g} from p = 0.16 to 0.84"
+    )
+    return (
+        f"v_threshold = {result.v_threshold:.4g}{unit}, 95 % interval {lo:.4g} .. {hi:.4g} "
+        f"(+-{100 * result.relative_uncertainty:.2g} %), {width}, {runs}"
+    )
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -352,10 +452,65 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return status
 
 
-def cmd_scenes(_args: argparse.Namespace) -> int:
+def cmd_scenes(args: argparse.Namespace) -> int:
     from .scene import builtin_scenes
 
+    if args.show:
+        return cmd_scene_show(args.show)
     print("\n".join(builtin_scenes()))
+    return 0
+
+
+def cmd_scene_show(name: str) -> int:
+    """Print one scene (built-in name or TOML path) with every key filled in, as TOML."""
+    from .keys import scene_toml
+    from .scene import load_scene
+
+    print(scene_toml(load_scene(name)), end="")
+    return 0
+
+
+def cmd_keys(args: argparse.Namespace) -> int:
+    """Print the scene-key reference generated from the schema."""
+    from .keys import RENDERERS
+
+    print(RENDERERS[args.format](args.section), end="")
+    return 0
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    import shlex
+
+    from .outputs import atomic_directory, write_json
+    from .scene import load_scene
+    from .studies import box_convergence, parse_boxes
+
+    scene = load_scene(args.scene, _overrides(args))
+    boxes = parse_boxes(args.boxes)
+    name = Path(args.scene).stem
+    out = args.out or Path("results") / f"study-box-{name}-{args.model}"
+    with atomic_directory(out, force=args.force) as work:
+        study = box_convergence(
+            scene, args.model, boxes, _sweep_options(args), not args.fixed_pressure
+        )
+        study.table.to_csv(work / "box_convergence.csv", index=False)
+        write_json(
+            work / "box_convergence.json",
+            {
+                "model": args.model,
+                "command": "foam " + shlex.join(sys.argv[1:]),
+                "scene_hash": scene.content_hash(),
+                "seed": scene["foam.seed"],
+                **study.to_dict(),
+                "scene": scene.to_dict(),
+            },
+        )
+    columns = ["nx", "ny", "v_threshold", "relative_uncertainty", "lb_relative_velocity"]
+    print(study.table[columns + ["converged"]].to_string(index=False))
+    print(
+        f"smallest converged box: {study.smallest_converged or 'none in the ladder'}; "
+        f"{study.cpu_seconds:.0f} CPU s; {out}/box_convergence.csv"
+    )
     return 0
 
 
@@ -365,6 +520,8 @@ COMMANDS = {
     "threshold": cmd_threshold,
     "bench": cmd_bench,
     "scenes": cmd_scenes,
+    "keys": cmd_keys,
+    "study": cmd_study,
 }
 
 
