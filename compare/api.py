@@ -48,11 +48,11 @@ class RunStoppedError(RuntimeError):
 
 # A run is "invalid" (no evidence for plug or migrating) when the foam's mean velocity over the
 # window is off the imposed v0 by more than FLUX_TOLERANCE * v0 plus FLUX_NOISE_ERRORS standard
-# errors of that mean. Measured on the built-in `quick` scene (docs/hard-cases.md): valid runs
-# stay within 1.2 % of v0 (vertex at 0.03 and 0.3 m/s, 10x threshold; Potts at 0.03 and 0.1
-# pixel/MCS) and within 3.7 % in the Potts channel (the compressed foam moves slower than the
-# injected flux); the broken runs of issue 12 are 23 % (vertex, 75x threshold), 31 % (vertex,
-# P0 = 100 Pa) and 62 % (Potts at 1 pixel/MCS) off. 10 % lies between with room on both sides.
+# errors of that mean. Measured on the built-in scenes (docs/hard-cases.md): valid runs of
+# `quick` stay within 1.1 % of v0 (vertex at 0.03 and 0.3 m/s, 10x threshold; Potts at 0.03 and
+# 0.1 pixel/MCS) and within 6.3 % in the Potts channel (the compressed foam moves slower than the
+# injected flux); the broken runs of issue 12 are 26 % (vertex, 75x threshold), 37 % (vertex,
+# P0 = 100 Pa), both `default`, and 63 % (Potts at 1 pixel/MCS) off. 10 % lies between.
 FLUX_TOLERANCE = 0.10
 FLUX_NOISE_ERRORS = 3.0
 _BLOCKS = 8

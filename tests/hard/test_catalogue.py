@@ -32,12 +32,14 @@ CATALOGUE = tomllib.loads((Path(__file__).parent / "catalogue.toml").read_text()
 BASE = CATALOGUE["base"]["overrides"]
 CASES = CATALOGUE["case"]
 
-# A migrating LB gains MIGRATION_DISPLACEMENT bubble sizes over the window (3 flow lengths
-# here): (v_LB - v0) / v0 >= 0.5 / 3 = 0.17. Plug flow measured on quick over such windows:
-# |v_LB - v0| / v0 = 0.008 .. 0.023 (the elastic lead still settling). Two settings of the same
-# physics must agree within 0.05, a third of the migration signal and twice the settling.
+# A migrating LB gains MIGRATION_DISPLACEMENT bubble sizes over the window (4 flow lengths
+# here): (v_LB - v0) / v0 >= 0.5 / 4 = 0.125. Plug flow measured on quick over such windows:
+# (v_LB - v0) / v0 = 0.008 .. 0.039 (the elastic lead still settling; epsilon 0.01 / 0.05 / 0.2:
+# 0.015 / 0.018 / 0.008, safety 1 / 0.25: 0.0176 / 0.0175, P0 = 100 Pa: 0.039). Two settings of
+# the same physics must agree within 0.05: 40 % of the migration signal, above that spread.
+# (Over a window of 3 flow lengths the settling reached 0.08, too close to the signal.)
 AGREEMENT = 0.05
-assert AGREEMENT < MIGRATION_DISPLACEMENT / 3
+assert AGREEMENT < MIGRATION_DISPLACEMENT / 4
 
 
 class InvariantProbe:
