@@ -62,14 +62,19 @@ class SweepOptions:
     cache_dir: str | None = None
     progress: bool | None = None
 
-    def run(self, specs: list[RunSpec]) -> list[dict[str, Any]]:
-        """Run (or read from the cache) every spec; summaries in the same order."""
+    def run(self, specs: list[RunSpec], on_failure: str = "raise") -> list[dict[str, Any]]:
+        """Run (or read from the cache) every spec; summaries in the same order.
+
+        With ``on_failure = "report"`` a run that failed (twice) is a summary with verdict
+        "failed" instead of an error for the whole batch (:func:`compare.sweep.failed_summary`).
+        """
         return run_many(
             specs,
             workers=self.workers,
             scheduler=self.scheduler,
             cache_dir=self.cache_dir,
             progress=self.progress,
+            on_failure=on_failure,
         )
 
 
@@ -83,7 +88,15 @@ def _at_velocity(scene: Scene, v0: float) -> Scene:
     return scene.with_overrides([f"effects.flow.velocity={float(v0)!r}"])
 
 
-def _evidence(summary: dict[str, Any]) -> RunEvidence:
+def _evidence(summary: dict[str, Any], v0: float | None = None) -> RunEvidence:
+    if summary.get("verdict") == "failed":
+        # A run that failed twice is kept as no evidence, with its reason (a threshold search
+        # must not lose its other runs to one crash).
+        return RunEvidence(
+            v0=float(v0),
+            migrating=False,
+            details={"verdict": "failed", "invalid_reason": summary.get("invalid_reason", "")},
+        )
     stderr = summary.get("lb_relative_velocity_stderr")
     return RunEvidence(
         v0=float(summary["v0"]),
@@ -151,7 +164,8 @@ def classify_each(
 ) -> list[RunEvidence]:
     """One piece of evidence per entry of ``velocities`` (repeats are ensemble members)."""
     specs = [RunSpec(s, model) for s in ensemble_scenes(scene, model, velocities)]
-    return [_evidence(summary) for summary in options.run(specs)]
+    summaries = options.run(specs, on_failure="report")
+    return [_evidence(summary, v0) for summary, v0 in zip(summaries, velocities, strict=True)]
 
 
 def seed_changes_the_foam(scene: Scene) -> bool:

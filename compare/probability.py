@@ -188,6 +188,25 @@ class _Grid:
         i, j = np.unravel_index(int(np.argmax(table)), table.shape)
         return float(table[i, j]), int(i), int(j), table
 
+    def refined(self, log_v: NDArray, runs: NDArray, hits: NDArray) -> _Grid:
+        """A grid of as many centres over the region the 95 % interval can reach.
+
+        The first grid spans the runs with a wide margin, so over a decade of v0 its step is
+        about 2 %; the interval's ends need a finer one. The region kept is where
+        2 (l_max - l_profile) <= 3.84 + 4, widened by one coarse step each side; an end at the
+        first grid's edge stays there (an open end stays open).
+        """
+        best, _, _, table = self.best(log_v, runs, hits)
+        inside = np.flatnonzero(2.0 * (best - table.max(axis=1)) <= CHI2_95_ONE_DOF + 4.0)
+        lo = max(int(inside[0]) - 1, 0)
+        hi = min(int(inside[-1]) + 1, self.centres.size - 1)
+        fine = _Grid.__new__(_Grid)
+        fine.centres = np.linspace(self.centres[lo], self.centres[hi], _GRID_CENTRES)
+        fine.widths = self.widths
+        fine.open_low = lo == 0
+        fine.open_high = hi == self.centres.size - 1
+        return fine
+
 
 def _separated(log_v: NDArray, runs: NDArray, hits: NDArray) -> bool:
     plug = log_v[hits < runs]
@@ -195,11 +214,13 @@ def _separated(log_v: NDArray, runs: NDArray, hits: NDArray) -> bool:
     return plug.size == 0 or moving.size == 0 or plug.max() < moving.min()
 
 
-def _interval(centres: NDArray, profile: NDArray, best: float) -> tuple[float, float]:
+def _interval(
+    centres: NDArray, profile: NDArray, best: float, open_low: bool, open_high: bool
+) -> tuple[float, float]:
     inside = np.flatnonzero(2.0 * (best - profile) <= CHI2_95_ONE_DOF)
     lo_index, hi_index = int(inside[0]), int(inside[-1])
-    lo = math.exp(centres[lo_index]) if lo_index > 0 else math.nan
-    hi = math.exp(centres[hi_index]) if hi_index < centres.size - 1 else math.nan
+    lo = math.exp(centres[lo_index]) if lo_index > 0 or not open_low else math.nan
+    hi = math.exp(centres[hi_index]) if hi_index < centres.size - 1 or not open_high else math.nan
     return lo, hi
 
 
@@ -268,15 +289,16 @@ def fit_migration_probability(
             **common,
         )
     grid = _Grid(log_v)
-    best, i, j, table = grid.best(log_v, runs, hits)
+    fine = grid.refined(log_v, runs, hits)
+    best, i, j, table = fine.best(log_v, runs, hits)
     deviance = max(2.0 * (_saturated(runs, hits) - best), 0.0)
     profile_centre = table.max(axis=1)
     profile_width = table.max(axis=0)
-    interval = _interval(grid.centres, profile_centre, best)
+    interval = _interval(fine.centres, profile_centre, best, fine.open_low, fine.open_high)
     width_inside = np.flatnonzero(2.0 * (best - profile_width) <= CHI2_95_ONE_DOF)
-    width_upper = float(grid.widths[width_inside[-1]])
+    width_upper = float(fine.widths[width_inside[-1]])
     p_value = _bootstrap_p_value(
-        grid, log_v, runs, grid.centres[i], grid.widths[j], deviance, bootstrap, seed, hits
+        grid, log_v, runs, fine.centres[i], fine.widths[j], deviance, bootstrap, seed, hits
     )
     reason = ""
     if not (math.isfinite(interval[0]) and math.isfinite(interval[1])):
@@ -291,9 +313,9 @@ def fit_migration_probability(
             f"dof, bootstrap p = {p_value:.3g} < {GOODNESS_LEVEL}"
         )
     return ProbitFit(
-        v_threshold=math.exp(grid.centres[i]),
+        v_threshold=math.exp(fine.centres[i]),
         interval=interval,
-        log_width=float(grid.widths[j]),
+        log_width=float(fine.widths[j]),
         log_width_upper=width_upper,
         deviance=deviance,
         p_value=p_value,

@@ -19,8 +19,9 @@ information about the location (Fisher information phi(z)^2 / [Phi(z) Phi(-z)], 
 z = 0). Each velocity is run ``replicas`` times (seeds foam.seed + 0, 1, ...): p(v0) is then
 read off directly at each level in the report.
 
-Runs whose summary says ``verdict = "invalid"`` (a broken network, a flux not reached) are kept
-and shown but are no evidence: they enter neither the fit nor the counts.
+Runs whose summary says ``verdict = "invalid"`` (a broken network, a flux not reached, a foam
+that did not relax) or ``"failed"`` (a worker that died twice) are kept and shown but are no
+evidence: they enter neither the fit nor the counts.
 """
 
 from __future__ import annotations
@@ -41,8 +42,8 @@ Z_95 = 1.959963984540054
 
 
 def is_valid(run: RunEvidence) -> bool:
-    """A run counts as evidence unless its summary called it invalid."""
-    return run.details.get("verdict", "") != "invalid"
+    """A run counts as evidence unless its summary called it invalid or it failed."""
+    return run.details.get("verdict", "") not in ("invalid", "failed")
 
 
 def is_pinned(run: RunEvidence) -> bool:

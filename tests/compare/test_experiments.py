@@ -107,7 +107,7 @@ def test_majority_votes_and_takes_the_scatter_of_the_seeds():
 class _RecordingOptions(SweepOptions):
     """Runs nothing: records the specs and answers a fixed summary per run."""
 
-    def run(self, specs):
+    def run(self, specs, on_failure="raise"):
         self.specs = list(specs)
         return [
             {"v0": s.scene["effects.flow.velocity"], "migrating": True, "lb_relative_velocity": 0.1}
