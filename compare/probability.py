@@ -219,8 +219,13 @@ def _interval(
 ) -> tuple[float, float]:
     inside = np.flatnonzero(2.0 * (best - profile) <= CHI2_95_ONE_DOF)
     lo_index, hi_index = int(inside[0]), int(inside[-1])
-    lo = math.exp(centres[lo_index]) if lo_index > 0 or not open_low else math.nan
-    hi = math.exp(centres[hi_index]) if hi_index < centres.size - 1 or not open_high else math.nan
+    # Each end is the first grid point outside the region, so the interval holds every centre
+    # the runs allow (for a step, the whole gap between two levels), to one grid step.
+    lo = math.exp(centres[max(lo_index - 1, 0)]) if lo_index > 0 or not open_low else math.nan
+    last = centres.size - 1
+    hi = (
+        math.exp(centres[min(hi_index + 1, last)]) if hi_index < last or not open_high else math.nan
+    )
     return lo, hi
 
 
