@@ -8,7 +8,7 @@
 # likelihood and the threshold comes with its 95 % interval. Each model works in its own units
 # (m/s for the vertex model, pixels per Monte Carlo step for the Potts model).
 #
-# Quick form (`FOAMFLOW_QUICK=1`, a few minutes): an interval of +-30 % from 2 runs per v0,
+# Quick form (`FOAMFLOW_QUICK=1`, a few minutes): a +-30 % target from 2 runs per v0 (24 at most),
 # runs of 6 flow lengths and a coarse Potts lattice. Full form: the scene's own settings.
 
 # %%
@@ -26,7 +26,7 @@ OUT = Path(os.environ.get("FOAMFLOW_EXAMPLES_OUT", "results/examples"))
 OUT.mkdir(parents=True, exist_ok=True)
 coarse = [
     "compare.relative_precision=0.3",
-    "compare.max_runs=16",
+    "compare.max_runs=24",
     "compare.seeds_per_velocity=2",
     "run.duration=6.0",
     "run.transient=1.5",

@@ -8,6 +8,7 @@ friction with k = 1 (an overdamped relaxation dynamics) and said so in the notes
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -34,6 +35,7 @@ from ..foam.network import FoamNetwork
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene
 from ..schema.core import FRICTION, T1, TENSION
+from .lb_shape import polygon_shape
 from .line_window import APPROACH_RADII, line_approach_time, line_gaps
 
 __all__ = ["run_vertex", "scene_units", "draw_mesh"]
@@ -197,6 +199,11 @@ def run_vertex(
             ),
         }
     )
+    if mesh.large_bubble >= 0:
+        # The LB's final shape: a pinned LB is stretched across the flow (threshold_search).
+        elongation, angle = polygon_shape(bubble_polygons(model.mesh)[model.mesh.large_bubble])
+        extra["lb_elongation"] = elongation
+        extra["lb_across_flow"] = bool(abs(math.cos(angle)) < math.sqrt(0.5))
     window_end = None
     if model.invalid_time is not None:
         window_end = float(trajectory["time"].iloc[-1])
