@@ -452,9 +452,11 @@ def _fit(curve: pd.DataFrame, ratio: float, exact: bool) -> tuple[VelocityLawFit
     v0 = np.sort(above["v0"].to_numpy(float))
     spacing = float(np.min(np.diff(v0))) if v0.size > 1 else math.inf
     on_a_point = float(np.min(np.abs(v0 - fit.v_threshold)))
-    if on_a_point < 0.5 * spacing and fit.v_threshold_stderr < spacing:
-        # The law's v_th sits on a data point with an error smaller than the points' spacing:
-        # the fit is pinned there by the law's singular onset, not measured (issue 9, item 5).
+    if on_a_point <= 2.0 * fit.v_threshold_stderr and fit.v_threshold_stderr < 0.25 * spacing:
+        # The law's v_th sits on a data point (within 2 of its errors) with an error far
+        # smaller than the points' spacing: the law's singular onset pins it there (a point just
+        # above v_th carries an infinite slope), so the error is not a measurement (issue 9,
+        # item 5: v_th = 0.04548 +- 0.00003 fitted to points from 0.04549).
         return None, (
             f"the fitted v_th = {fit.v_threshold:.4g} lands on the point v0 = "
             f"{v0[int(np.argmin(np.abs(v0 - fit.v_threshold)))]:.4g} with an error "

@@ -421,6 +421,9 @@ def probability_figure(models: Mapping[str, Any]) -> Drawn:
         if threshold.invalid_runs:
             notes.append(f"{name}: {threshold.invalid_runs} invalid run(s) (x), not counted")
         ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:.3g}"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xticks(_log_ticks(v0.min(), v0.max()))
         ax.set_ylim(-0.1, 1.1)
         units = (result.units or {}).get("velocity", "")
         ax.set_xlabel(f"v0 [{units}]")
@@ -429,3 +432,9 @@ def probability_figure(models: Mapping[str, Any]) -> Drawn:
         ax.legend(loc="best", fontsize=7)
     figure.tight_layout()
     return Drawn(figure, notes)
+
+
+def _log_ticks(low: float, high: float) -> list[float]:
+    """At most 5 round ticks between ``low`` and ``high`` on a log axis."""
+    ticks = np.geomspace(low, high, 5)
+    return [float(f"{tick:.2g}") for tick in ticks]
