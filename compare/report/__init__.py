@@ -112,8 +112,17 @@ def _header(comparison: Comparison) -> list[tuple[str, str]]:
             f"{number(scene['large_bubble.area_ratio'])} small-bubble areas, "
             f"D/d = {number(comparison.size_ratio)}",
         ),
+        ("box", f"{scene['foam.nx']} x {scene['foam.ny']} bubbles: {BOX_BIAS}"),
     ]
 
+
+BOX_BIAS = (
+    "not shown converged. On the quick family (LB of 7, 4 foams per v0) the vertex threshold "
+    "moved by -29 % from 12 x 8 to 18 x 12 and by +18 % from 18 x 12 to 24 x 14, each step "
+    "beyond its 95 % interval (docs/studies/box-vertex-quick, docs/physics-findings.md item "
+    "17): a threshold here carries a box bias of that order until `foam study box` shows a "
+    "step that changes it by less than its interval"
+)
 
 READING = (
     "D is the diameter of the disc of the LB's area and d the film length of one small bubble "
