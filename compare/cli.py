@@ -66,7 +66,43 @@ def build_parser() -> argparse.ArgumentParser:
         "--show", metavar="NAME", help="print one scene resolved with its defaults (TOML)"
     )
     _add_keys_command(commands)
+    _add_accuracy_command(commands)
     return parser
+
+
+def _add_accuracy_command(commands) -> None:
+    from .sweep import add_sweep_arguments
+
+    accuracy = commands.add_parser(
+        "accuracy", help="what accuracy costs: error against CPU seconds for each accuracy knob"
+    )
+    _scene_args(accuracy)
+    accuracy.add_argument("--model", choices=("vertex", "potts"), default="vertex")
+    accuracy.add_argument(
+        "--knob",
+        action="append",
+        default=[],
+        metavar="NAME[=S1,S2,...]",
+        help="a knob to study (repeatable; default: all of the model's), optionally with its "
+        "settings, coarsest first (at least 4)",
+    )
+    accuracy.add_argument(
+        "--target", type=float, default=0.05, help="relative error to pick the cheapest setting for"
+    )
+    accuracy.add_argument(
+        "--observable",
+        action="append",
+        choices=("threshold",),
+        default=[],
+        help="also measure the threshold at every setting (a threshold search each: expensive)",
+    )
+    accuracy.add_argument("--seeds", type=int, help="runs per setting (default: the scene's)")
+    accuracy.add_argument(
+        "--quick",
+        action="store_true",
+        help="4-setting ladders of the main knobs, v_th from the first bracket (minutes)",
+    )
+    add_sweep_arguments(accuracy)
 
 
 def _add_keys_command(commands) -> None:
@@ -343,6 +379,49 @@ def cmd_keys(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_accuracy(args: argparse.Namespace) -> int:
+    """Run the accuracy ladders of one model and write the map (foam accuracy)."""
+    from .accuracy import QUICK_DEFAULT, accuracy_study, knobs_for, parse_knob
+    from .accuracy_report import write_accuracy
+    from .outputs import atomic_directory
+    from .scene import SceneError, load_scene
+
+    scene = load_scene(args.scene, _overrides(args))
+    if not 0 < args.target < 1:
+        raise SceneError(f"--target {args.target!r} is not allowed: expected 0 < target < 1")
+    if args.seeds is not None and args.seeds < 1:
+        raise SceneError(f"--seeds {args.seeds!r} is not allowed: expected a whole number >= 1")
+    names = args.knob or list(QUICK_DEFAULT[args.model] if args.quick else knobs_for(args.model))
+    knobs = [parse_knob(text, args.model, scene) for text in names]  # exit 2 before any run
+    name = Path(args.scene).stem
+    out = args.out or Path("results") / f"accuracy-{name}-{args.model}"
+    targets = tuple(sorted({0.1, 0.05, 0.01, args.target}, reverse=True))
+    command = "foam " + " ".join(sys.argv[1:]) if sys.argv[0].endswith("foam") else ""
+    with atomic_directory(out, force=args.force) as work:
+        study = accuracy_study(
+            scene,
+            args.model,
+            knobs,
+            _sweep_options(args),
+            quick=args.quick,
+            targets=targets,
+            threshold="threshold" in args.observable,
+            seeds=args.seeds,
+        )
+        write_accuracy(study, work, command or f"foam accuracy {args.scene} --model {args.model}")
+    from .accuracy_report import choice_sentence
+
+    for ladder in study.ladders:
+        for observable in ladder.analysis:
+            sentence = choice_sentence(ladder, observable, args.target)
+            print(f"{args.model} {ladder.knob.name} ({observable}): {sentence}")
+    print(
+        f"accuracy map in {out}/index.html ({study.cpu_seconds:.0f} CPU s, "
+        f"{study.wall_seconds:.0f} s wall)"
+    )
+    return 0
+
+
 COMMANDS = {
     "run": cmd_run,
     "compare": cmd_compare,
@@ -350,6 +429,7 @@ COMMANDS = {
     "bench": cmd_bench,
     "scenes": cmd_scenes,
     "keys": cmd_keys,
+    "accuracy": cmd_accuracy,
 }
 
 

@@ -91,8 +91,9 @@ PRESSURE = {
         low=0.0,
         low_open=True,
         units="Pa",
-        doc="P0 of P_k = P0 A_k0 / A_k; lowered from 1e5 Pa for stability, as in the paper",
-        role="physics",
+        doc="P0 of P_k = P0 A_k0 / A_k; lowered from 1e5 Pa for stability, as in the paper "
+        "(larger is closer to the incompressible bubbles of the experiment)",
+        role="accuracy",
     ),
 }
 
@@ -153,8 +154,8 @@ T1 = {
         low_open=True,
         high=0.5,
         units="sqrt(bubble_area)",
-        doc="edges shorter than this undergo a T1",
-        role="accuracy",
+        doc="edges shorter than this undergo a T1 (sets the films' liquid fraction)",
+        role="physics",
     ),
     "new_length_ratio": Key(
         "float", 1.5, low=1.0, high=5.0, doc="epsilon'/epsilon after a T1", role="accuracy"

@@ -23,7 +23,7 @@ POTTS = {
         low=0.0,
         units="J",
         doc="Metropolis temperature T; at order 4 the foam is frozen at T = 0.5, flows at 1",
-        role="accuracy",
+        role="physics",
     ),
     "neighbour_order": Key(
         "int", 4, low=1, high=6, doc="boundary-energy stencil order (4 = 20 sites)", role="accuracy"
