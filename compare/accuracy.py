@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .scene import Scene, SceneError
-from .sweep import RunSpec, default_runner, run_many
+from .sweep import RunSpec, run_many
 
 __all__ = [
     "Knob",
@@ -46,6 +46,9 @@ OBSERVABLES: dict[str, tuple[str, str | None]] = {
     "mean_foam_velocity": ("mean_foam_velocity", None),
 }
 THRESHOLD = "threshold"
+# Seeds per Potts setting unless --seeds says otherwise: the error bars (and so the target
+# choice and the floor) come from the scatter of the seeds, which one run cannot give.
+POTTS_MIN_SEEDS = 3
 # The observable velocity: twice the threshold, well into migration (a plug run at v0 ~ v_th
 # has a relative velocity of -v0 and the error would measure the vote, not the velocity).
 VELOCITY_FACTOR = 2.0
@@ -66,6 +69,12 @@ class Knob:
         of the scene's value when ``relative``).
     relative : bool
         Settings are factors of the scene's own value (box side, run length).
+    integer : bool
+        Settings are whole numbers.
+    paired : bool
+        A setting's runs pair block by block with the reference's (same window, same seeds),
+        so the error bar of a difference comes from paired blocks (:func:`paired_stderr`);
+        not for the run length (other windows) or the number of seeds.
     resolution : callable
         ``resolution(setting) -> h``, positive, going to 0 towards the exact answer.
     what : str
@@ -79,6 +88,7 @@ class Knob:
     what: str
     relative: bool = False
     integer: bool = False
+    paired: bool = True
 
     def settings(self, scene: Scene, ladder: tuple[float, ...] | None = None) -> list[float]:
         """The ladder in scene units (factors applied)."""
@@ -184,6 +194,7 @@ KNOBS: dict[str, Knob] = {
             _inverse,
             "length of the run (the window is duration - transient); h = 1 / duration",
             relative=True,
+            paired=False,
         ),
         Knob(
             "compare.seeds_per_velocity",
@@ -192,6 +203,7 @@ KNOBS: dict[str, Knob] = {
             _inverse,
             "seeds averaged per setting (foam.seed, foam.seed + 1, ...); h = 1 / seeds",
             integer=True,
+            paired=False,
         ),
     )
 }
@@ -299,8 +311,16 @@ def _warm_up(scene: Scene, model: str) -> None:
     _WARM.add(kind)
     from .api import run
 
+    # Relaxation on (its kernels are other specialisations: the Potts relaxation compiles the
+    # drive term out), but only a few of its steps.
     short = scene.with_overrides(
-        ["run.duration=0.05", "run.transient=0.0", "run.samples=10", "run.relax=false"]
+        [
+            "run.duration=0.05",
+            "run.transient=0.0",
+            "run.samples=10",
+            "potts.relax_mcs=2",
+            "vertex.relax_max_steps=20",
+        ]
     )
     try:
         run(short, model)
@@ -309,15 +329,61 @@ def _warm_up(scene: Scene, model: str) -> None:
 
 
 def timed_runner(scene: dict[str, Any], model: str) -> dict[str, Any]:
-    """:func:`compare.sweep.default_runner` plus ``cpu_seconds``: the process CPU time of the
-    run (s), after a warm-up that loads the kernels (so compilation is not counted)."""
+    """:func:`compare.sweep.default_runner` plus ``cpu_seconds``, the process CPU time of the
+    run (s) after a warm-up that loads the kernels (so compilation is not counted), and
+    ``accuracy_blocks``: per observable, its block means over the window (the blocks of
+    :func:`compare.analysis.measure_window`), which pair a setting with the reference."""
+    from .analysis import N_BLOCKS, _block_velocities
+    from .api import run
     from .scene import resolve
 
-    _warm_up(resolve(scene), model)
+    resolved = resolve(scene)
+    _warm_up(resolved, model)
     start = time.process_time()
-    summary = default_runner(scene, model)
-    summary["cpu_seconds"] = time.process_time() - start
+    result = run(resolved, model)
+    cpu = time.process_time() - start
+    summary = result.summary
+    summary["cpu_seconds"] = cpu
+    start, end = summary["window"]
+    traj = result.trajectory
+    window = traj[(traj["time"] >= start) & (traj["time"] <= end)]
+    t = window["time"].to_numpy(float)
+    lb = _block_velocities(t, window["lb_x"].to_numpy(float), N_BLOCKS)
+    edges = np.linspace(t[0], t[-1], N_BLOCKS + 1)
+    foam = [
+        float(window["mean_foam_vx"].to_numpy(float)[(t >= a) & (t <= b)].mean())
+        for a, b in zip(edges[:-1], edges[1:], strict=True)
+    ]
+    offset = summary["lb_velocity"] - summary["lb_relative_velocity"]
+    summary["accuracy_blocks"] = {
+        "lb_relative_velocity": [float(v - offset) for v in lb],
+        "mean_foam_velocity": foam,
+    }
     return summary
+
+
+def paired_stderr(runs: list[dict[str, Any]], reference: list[dict[str, Any]], name: str) -> float:
+    """Standard error of (setting - reference) for ``name`` from block differences.
+
+    Seed k of the setting is paired with seed k of the reference, block b with block b (the
+    same stretch of the window), and the standard error is that of the mean of the pooled
+    differences. What the two share (the same foam and, for a deterministic model, nearly the
+    same trajectory) cancels; that is the error of the numerics, not of the finite window (the
+    ``run.duration`` knob measures that). NaN when blocks are missing or do not pair.
+    """
+    if len(runs) != len(reference):
+        return math.nan
+    differences = []
+    for a, b in zip(runs, reference, strict=True):
+        blocks_a = (a.get("accuracy_blocks") or {}).get(name)
+        blocks_b = (b.get("accuracy_blocks") or {}).get(name)
+        if not blocks_a or not blocks_b or len(blocks_a) != len(blocks_b):
+            return math.nan
+        differences += list(np.subtract(blocks_a, blocks_b))
+    d = np.array(differences, float)
+    if d.size < 3 or not np.isfinite(d).all():
+        return math.nan
+    return float(np.std(d, ddof=1) / math.sqrt(d.size))
 
 
 def _cpu(summary: dict[str, Any]) -> float:
@@ -439,8 +505,9 @@ def accuracy_study(
     threshold : bool
         Also measure the threshold at every setting (a threshold search each: expensive).
     seeds : int, optional
-        Runs per setting (default ``compare.seeds_per_velocity``); the vertex model runs one
-        when the seed does not change its foam.
+        Runs per setting (default ``compare.seeds_per_velocity``, at least
+        ``POTTS_MIN_SEEDS`` for the Potts model); the vertex model runs one when the seed does
+        not change its foam.
     """
     from .convergence import analyse_ladder
     from .experiments import seed_changes_the_foam
@@ -449,8 +516,15 @@ def accuracy_study(
     v_th, source = _observable_velocity(scene, model, quick, options)
     v0 = VELOCITY_FACTOR * v_th
     at_v0 = scene.with_overrides([f"effects.flow.velocity={v0!r}"])
-    seeds = seeds or scene["compare.seeds_per_velocity"]
     notes = []
+    if seeds is None:
+        seeds = scene["compare.seeds_per_velocity"]
+        if model == "potts" and seeds < POTTS_MIN_SEEDS:
+            seeds = POTTS_MIN_SEEDS
+            notes.append(
+                f"{POTTS_MIN_SEEDS} seeds per setting (the scene has fewer): one Potts run's "
+                "block error understates the scatter between seeds (physics-findings 12)"
+            )
     if model == "vertex" and not seed_changes_the_foam(scene) and seeds > 1:
         notes.append("the seed does not change this vertex foam (no foam.jitter): one run each")
         seeds = 1
@@ -499,8 +573,14 @@ def accuracy_study(
                 )
                 for group in groups
             ]
+            paired = [
+                paired_stderr(group, groups[-1], name) if ladder.knob.paired else math.nan
+                for group in groups
+            ]
+            paired[-1] = math.nan
             ladder.measured[name] = {
                 "value": np.array([p[0] for p in pairs]),
+                "paired_stderr": np.array(paired, float),
                 "stderr": np.array([p[1] for p in pairs]),
                 "cpu_seconds": np.array([sum(_cpu(g) for g in group) for group in groups]),
                 "runs": np.array([len(group) for group in groups]),
@@ -516,6 +596,7 @@ def accuracy_study(
                 data["stderr"],
                 data["cpu_seconds"],
                 targets,
+                data.get("paired_stderr"),
             )
     return AccuracyStudy(
         model=model,

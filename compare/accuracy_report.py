@@ -69,9 +69,11 @@ def choice_sentence(ladder: Ladder, name: str, target: float) -> str:
     result = ladder.analysis[name]
     index = result["choice"][target]
     if index is None:
+        unknown = not np.isfinite(_basis_errors(result)[1][:-1]).any()
         return (
             f"no setting of the ladder has its error and error bar below {100 * target:g} % "
             f"(against {result['basis']})"
+            + ("; this observable has no error bar from one run per setting" if unknown else "")
         )
     cpu = ladder.measured[name]["cpu_seconds"][index]
     return (
@@ -185,9 +187,7 @@ def _settings_table(study: AccuracyStudy, table: pd.DataFrame, knob: str) -> Tab
             number(r.setting, 4),
             r.observable,
             f"{number(r.value, 4)} +- {number(r.stderr, 2)}",
-            "reference"
-            if not math.isfinite(r.error)
-            else f"{100 * r.error:.3g} % +- {100 * r.error_stderr:.2g} %",
+            "reference" if not math.isfinite(r.error) else _percent(r.error, r.error_stderr),
             "" if not math.isfinite(r.error_richardson) else f"{100 * r.error_richardson:.3g} %",
             f"{r.cpu_seconds:.3g}",
             str(r.runs),
@@ -204,6 +204,11 @@ def _settings_table(study: AccuracyStudy, table: pd.DataFrame, knob: str) -> Tab
         "runs",
     ]
     return Table(columns, rows)
+
+
+def _percent(error: float, stderr: float) -> str:
+    bar = f" +- {100 * stderr:.2g} %" if math.isfinite(stderr) else " (no error bar)"
+    return f"{100 * error:.3g} %{bar}"
 
 
 def write_accuracy(study: AccuracyStudy, out_dir: Path, command: str) -> list[str]:

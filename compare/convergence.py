@@ -42,7 +42,8 @@ def relative_errors(
     Parameters
     ----------
     values, stderrs : array, shape (n,)
-        The ladder's values and their standard errors (NaN stderr counts as 0).
+        The ladder's values and their standard errors (NaN: unknown, e.g. one run of an
+        observable without a within-run error).
     reference, reference_stderr : float
         The value errors are measured against (the most accurate setting, or the Richardson
         limit) and its standard error.
@@ -50,11 +51,12 @@ def relative_errors(
     Returns
     -------
     errors, error_stderrs : ndarray, shape (n,)
-        Relative errors (dimensionless); NaN when the reference is 0 or not finite.
+        Relative errors (dimensionless); NaN when the reference is 0 or not finite. An
+        unknown error bar stays NaN: such a setting is never chosen for a target.
     """
     values = np.asarray(values, float)
-    stderrs = np.nan_to_num(np.asarray(stderrs, float))
-    ref_se = 0.0 if not math.isfinite(reference_stderr) else reference_stderr
+    stderrs = np.asarray(stderrs, float)
+    ref_se = reference_stderr
     if not math.isfinite(reference) or reference == 0.0:
         nan = np.full(values.shape, math.nan)
         return nan, nan
@@ -70,7 +72,7 @@ class ConvergenceFit:
     Attributes
     ----------
     regular : bool
-        True when the fit converged with a positive order and a coefficient more than
+        True when the fit converged with an order and a coefficient each more than
         ``COVERAGE`` standard errors from zero: the ladder converges as a power of h and the
         limit is a Richardson extrapolation.
     order, order_stderr : float
@@ -186,7 +188,7 @@ def fit_convergence(h: ArrayLike, values: ArrayLike, stderrs: ArrayLike) -> Conv
                 f"(C = {c:.3g} +- {errors[1]:.2g} at the coarsest setting): no order to fit"
             ),
         )
-    if not (math.isfinite(errors[2]) and errors[2] < p):
+    if not (math.isfinite(errors[2]) and COVERAGE * errors[2] < p):
         return ConvergenceFit(
             False,
             **fit,
@@ -201,8 +203,9 @@ def select_cheapest(
     """Index of the cheapest setting whose error and error bar are both below ``target``.
 
     "Below" means the upper end of the one-standard-error bar, error + stderr, is below the
-    target, so that a setting with a small error but a wide bar is not picked. NaN errors
-    never qualify (the reference itself is passed as NaN when errors are measured against it).
+    target, so that a setting with a small error but a wide bar is not picked. NaN errors or
+    error bars never qualify (the reference itself is passed as NaN when errors are measured
+    against it; an unknown error bar cannot be below anything).
 
     Returns
     -------
@@ -210,7 +213,7 @@ def select_cheapest(
         Position in the arrays, or None when no setting qualifies.
     """
     cpu = np.asarray(cpu_seconds, float)
-    upper = np.asarray(errors, float) + np.nan_to_num(np.asarray(error_stderrs, float))
+    upper = np.asarray(errors, float) + np.asarray(error_stderrs, float)
     good = np.flatnonzero(np.isfinite(upper) & (upper < target))
     if good.size == 0:
         return None
@@ -259,6 +262,7 @@ def analyse_ladder(
     stderrs: ArrayLike,
     cpu_seconds: ArrayLike,
     targets: tuple[float, ...],
+    difference_stderrs: ArrayLike | None = None,
 ) -> dict[str, Any]:
     """Everything the accuracy map reports for one observable on one ladder.
 
@@ -272,6 +276,12 @@ def analyse_ladder(
         What each setting measured and cost [s].
     targets : tuple of float
         Relative errors to choose the cheapest adequate setting for.
+    difference_stderrs : array, shape (n,), optional
+        Standard errors of (f_i - f_ref) from paired runs (NaN where not paired, and at the
+        reference). Where given they replace the quadrature sum of the two values' errors,
+        both for the error bars and as the weights of the Richardson fit (the reference then
+        weighs like the best-determined setting): a deterministic model's settings share
+        most of their window's fluctuation, and it cancels in the difference.
 
     Returns
     -------
@@ -291,8 +301,15 @@ def analyse_ladder(
     se = np.asarray(stderrs, float)
     cpu = np.asarray(cpu_seconds, float)
     errors, sigmas = relative_errors(f, se, float(f[-1]), float(se[-1]))
+    fit_se = se
+    if difference_stderrs is not None:
+        paired = np.asarray(difference_stderrs, float)
+        use = np.isfinite(paired)
+        if use[:-1].all() and use.any():
+            sigmas = np.where(use, paired / abs(f[-1]), sigmas)
+            fit_se = np.append(paired[:-1], np.nanmin(paired[:-1]))
     errors[-1] = sigmas[-1] = math.nan
-    fit = fit_convergence(h, f, se)
+    fit = fit_convergence(h, f, fit_se)
     out: dict[str, Any] = {
         "errors": errors,
         "error_stderrs": sigmas,
@@ -303,7 +320,7 @@ def analyse_ladder(
     basis_e, basis_s = errors, sigmas
     out["basis"] = "the most accurate setting"
     if fit.regular:
-        r_e, r_s = relative_errors(f, se, fit.limit, fit.limit_stderr)
+        r_e, r_s = relative_errors(f, fit_se, fit.limit, fit.limit_stderr)
         out["richardson_errors"], out["richardson_stderrs"] = r_e, r_s
         basis_e, basis_s = r_e, r_s
         out["basis"] = "the Richardson limit"
