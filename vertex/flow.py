@@ -16,6 +16,12 @@ from .mesh import Mesh
 
 __all__ = ["walk_line", "line_mean_x", "periodic_offset", "LineError"]
 
+# Distances to x_L closer than this are equal [sqrt(A)]: far above the round-off of a relaxed
+# foam's positions (~1e-9), far below any film length. Without it the line L through a relaxed
+# honeycomb changed with vertex.time_step_safety (the relaxation path decided exact ties), and
+# with it the driven boundary: the LB velocity then did not converge with dt.
+TIE = 1e-6
+
 
 class LineError(RuntimeError):
     """The walk could not close a line across the box."""
@@ -50,7 +56,12 @@ def walk_line(mesh: Mesh, x_line: float) -> np.ndarray:
     if not np.any(crosses):
         raise LineError(f"no edge crosses x = {x_line!r}")
     candidates = np.flatnonzero(crosses)
-    order = candidates[np.argsort(np.abs(local_x[candidates]), kind="stable")]
+    # Ties within TIE are ties: in a relaxed honeycomb several vertices sit at the same |x|,
+    # and round-off (which depends on the relaxation's time step) must not choose among them.
+    closest = np.abs(local_x[candidates])
+    order = candidates[
+        np.argsort(np.where(closest <= closest.min() + TIE, -1.0, closest), kind="stable")
+    ]
     # A disordered foam can hold a vertex whose three neighbours all lie below it; the walk then
     # takes the least downward step to an unvisited vertex, and if it still fails it is retried
     # from the next start vertex (the next closest to x_L).
@@ -126,7 +137,8 @@ def _walk_from(
         best, best_dx = -1, np.inf
         for h in mesh.vertex_half_edges[vertex]:
             dx, dy = vectors[h]
-            if dy > 0 and abs(x + dx) < best_dx:
+            # A step must be closer by more than TIE: the first half-edge wins a tie.
+            if dy > 0 and abs(x + dx) < best_dx - TIE:
                 best, best_dx = int(h), abs(x + dx)
         if best < 0:
             fresh = [int(h) for h in mesh.vertex_half_edges[vertex] if heads[h] not in visited]
