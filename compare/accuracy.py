@@ -49,6 +49,14 @@ THRESHOLD = "threshold"
 # Seeds per Potts setting unless --seeds says otherwise: the error bars (and so the target
 # choice and the floor) come from the scatter of the seeds, which one run cannot give.
 POTTS_MIN_SEEDS = 3
+# Blocks a single-seed setting is paired with the reference on: the window's own 8. Finer
+# blocks were tried (32 on the quick scene's time-step ladder): their differences are dominated
+# by T1s that happen a few samples apart in the two runs, which cancel over a longer block, and
+# they gave larger error bars (1.1 % against 0.78 % at safety 0.4).
+PAIRED_BLOCKS = 8
+# With this many seeds per setting the difference's error is the scatter of the seeds' paired
+# differences instead (independent foams or noise: no block artefacts).
+PAIRED_SEEDS = 3
 # The observable velocity: twice the threshold, well into migration (a plug run at v0 ~ v_th
 # has a relative velocity of -v0 and the error would measure the vote, not the velocity).
 VELOCITY_FACTOR = 2.0
@@ -129,7 +137,7 @@ KNOBS: dict[str, Knob] = {
         Knob(
             "vertex.time_step_safety",
             ("vertex",),
-            (0.8, 0.4, 0.2, 0.1, 0.05),
+            (0.8, 0.4, 0.2, 0.1, 0.05, 0.025),
             float,
             "dt as a fraction of the stability limit; h = the fraction",
         ),
@@ -209,7 +217,9 @@ KNOBS: dict[str, Knob] = {
 }
 # The ladders of --quick: four settings, the most expensive ones left out.
 QUICK_LADDERS: dict[str, tuple[float, ...]] = {
-    "vertex.time_step_safety": (0.8, 0.4, 0.2, 0.1),
+    # 0.8 is left out: there T1s flip back and forth (195 T1s against 56 at 0.05 on the
+    # quick scene) and the error is not yet a power of dt.
+    "vertex.time_step_safety": (0.4, 0.2, 0.1, 0.05),
     "vertex.max_displacement": (0.8, 0.4, 0.2, 0.1),
     "effects.t1.new_length_ratio": (3.0, 2.0, 1.5, 1.25),
     "effects.pressure.reference_pressure": (0.5, 1.0, 2.0, 4.0),
@@ -331,9 +341,9 @@ def _warm_up(scene: Scene, model: str) -> None:
 def timed_runner(scene: dict[str, Any], model: str) -> dict[str, Any]:
     """:func:`compare.sweep.default_runner` plus ``cpu_seconds``, the process CPU time of the
     run (s) after a warm-up that loads the kernels (so compilation is not counted), and
-    ``accuracy_blocks``: per observable, its block means over the window (the blocks of
-    :func:`compare.analysis.measure_window`), which pair a setting with the reference."""
-    from .analysis import N_BLOCKS, _block_velocities
+    ``accuracy_blocks``: per observable, its means over ``PAIRED_BLOCKS`` equal stretches of
+    the window (at least 4 samples each), which pair a setting with the reference."""
+    from .analysis import _block_velocities
     from .api import run
     from .scene import resolve
 
@@ -348,8 +358,9 @@ def timed_runner(scene: dict[str, Any], model: str) -> dict[str, Any]:
     traj = result.trajectory
     window = traj[(traj["time"] >= start) & (traj["time"] <= end)]
     t = window["time"].to_numpy(float)
-    lb = _block_velocities(t, window["lb_x"].to_numpy(float), N_BLOCKS)
-    edges = np.linspace(t[0], t[-1], N_BLOCKS + 1)
+    blocks = max(2, min(PAIRED_BLOCKS, t.size // 4))
+    lb = _block_velocities(t, window["lb_x"].to_numpy(float), blocks)
+    edges = np.linspace(t[0], t[-1], blocks + 1)
     foam = [
         float(window["mean_foam_vx"].to_numpy(float)[(t >= a) & (t <= b)].mean())
         for a, b in zip(edges[:-1], edges[1:], strict=True)
@@ -363,16 +374,22 @@ def timed_runner(scene: dict[str, Any], model: str) -> dict[str, Any]:
 
 
 def paired_stderr(runs: list[dict[str, Any]], reference: list[dict[str, Any]], name: str) -> float:
-    """Standard error of (setting - reference) for ``name`` from block differences.
+    """Standard error of (setting - reference) for ``name`` from paired runs.
 
-    Seed k of the setting is paired with seed k of the reference, block b with block b (the
-    same stretch of the window), and the standard error is that of the mean of the pooled
-    differences. What the two share (the same foam and, for a deterministic model, nearly the
-    same trajectory) cancels; that is the error of the numerics, not of the finite window (the
-    ``run.duration`` knob measures that). NaN when blocks are missing or do not pair.
+    Seed k of the setting is paired with seed k of the reference. With ``PAIRED_SEEDS`` seeds
+    or more the error is the scatter of the seeds' differences, std / sqrt(n); with fewer, block
+    b is also paired with block b (the same stretch of the window) and the error is that of the
+    mean of the pooled block differences (an upper bound: events a few samples apart in the two
+    runs make large block differences that cancel in the window's mean). What the two share
+    (the same foam and, for a deterministic model, nearly the same trajectory) cancels: this
+    is the error of the numerics, not of the finite window (the ``run.duration`` knob measures
+    that). NaN when blocks are missing or do not pair.
     """
     if len(runs) != len(reference):
         return math.nan
+    if len(runs) >= PAIRED_SEEDS:
+        d = np.array([a[name] - b[name] for a, b in zip(runs, reference, strict=True)], float)
+        return float(np.std(d, ddof=1) / math.sqrt(d.size)) if np.isfinite(d).all() else math.nan
     differences = []
     for a, b in zip(runs, reference, strict=True):
         blocks_a = (a.get("accuracy_blocks") or {}).get(name)
@@ -435,6 +452,7 @@ class AccuracyStudy:
     seeds: int
     targets: tuple[float, ...]
     quick: bool
+    target: float = 0.05
     cpu_seconds: float = 0.0
     wall_seconds: float = 0.0
     notes: list[str] = field(default_factory=list)
@@ -597,6 +615,7 @@ def accuracy_study(
                 data["cpu_seconds"],
                 targets,
                 data.get("paired_stderr"),
+                deterministic=model == "vertex" and seeds == 1 and ladder.knob.paired,
             )
     return AccuracyStudy(
         model=model,

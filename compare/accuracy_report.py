@@ -143,7 +143,7 @@ def ladder_summary(study: AccuracyStudy) -> list[dict[str, Any]]:
     return out
 
 
-def _figure(ladder: Ladder, units: dict[str, str]) -> str:
+def _figure(ladder: Ladder, target: float) -> str:
     """Log-log error against CPU seconds, one series per observable, the order in the legend."""
     figure = new_figure(6.4, 4.2)
     axes = figure.add_subplot()
@@ -169,6 +169,7 @@ def _figure(ladder: Ladder, units: dict[str, str]) -> str:
         ):
             axes.annotate(f"{s:g}", (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
         drawn = True
+    axes.axhline(target, color="#888888", linestyle="--", linewidth=1, label=f"target {target:g}")
     axes.set_xscale("log")
     axes.set_yscale("log")
     axes.set_xlabel("CPU seconds per setting (s)")
@@ -234,7 +235,7 @@ def write_accuracy(study: AccuracyStudy, out_dir: Path, command: str) -> list[st
     for ladder in study.ladders:
         body.append(f"<h2>{escape(ladder.knob.name)}</h2>")
         body.append(html.paragraph(ladder.knob.what))
-        png = _figure(ladder, study.units)
+        png = _figure(ladder, study.target)
         (out_dir / f"knob-{ladder.knob.name}.png").write_bytes(base64.b64decode(png))
         body.append(
             html.figure(

@@ -408,6 +408,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
             threshold="threshold" in args.observable,
             seeds=args.seeds,
         )
+        study.target = args.target
         write_accuracy(study, work, command or f"foam accuracy {args.scene} --model {args.model}")
     from .accuracy_report import choice_sentence
 

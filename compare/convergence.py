@@ -115,7 +115,9 @@ def _three_point_order(h: NDArray, f: NDArray) -> float:
     return float(np.clip(math.log(d_coarse / d_fine) / math.log(ratio), 0.1, 8.0))
 
 
-def fit_convergence(h: ArrayLike, values: ArrayLike, stderrs: ArrayLike) -> ConvergenceFit:
+def fit_convergence(
+    h: ArrayLike, values: ArrayLike, stderrs: ArrayLike, absolute: bool = True
+) -> ConvergenceFit:
     """Weighted least squares of ``f = f0 + C h^p`` (p > 0) over a ladder.
 
     Parameters
@@ -126,6 +128,10 @@ def fit_convergence(h: ArrayLike, values: ArrayLike, stderrs: ArrayLike) -> Conv
         Measured values and standard errors; zero or NaN errors are replaced by the smallest
         positive one (or by 1e-3 of the values' spread when none is positive), so a noise-free
         ladder still fits.
+    absolute : bool
+        The errors are standard errors (True), or only relative weights whose scale the
+        scatter about the fit sets (False: a deterministic ladder, whose error bars are upper
+        bounds, see :func:`analyse_ladder`).
 
     Returns
     -------
@@ -164,7 +170,7 @@ def fit_convergence(h: ArrayLike, values: ArrayLike, stderrs: ArrayLike) -> Conv
             f,
             p0=[f[-1], c0, p0],
             sigma=se,
-            absolute_sigma=True,
+            absolute_sigma=absolute,
             bounds=([-np.inf, -np.inf, 0.05], [np.inf, np.inf, 10.0]),
             maxfev=20000,
         )
@@ -263,6 +269,7 @@ def analyse_ladder(
     cpu_seconds: ArrayLike,
     targets: tuple[float, ...],
     difference_stderrs: ArrayLike | None = None,
+    deterministic: bool = False,
 ) -> dict[str, Any]:
     """Everything the accuracy map reports for one observable on one ladder.
 
@@ -282,6 +289,10 @@ def analyse_ladder(
         both for the error bars and as the weights of the Richardson fit (the reference then
         weighs like the best-determined setting): a deterministic model's settings share
         most of their window's fluctuation, and it cancels in the difference.
+    deterministic : bool
+        One run per setting of a model without noise (the vertex model on one foam): the
+        settings differ only by their numerics, the error bars are upper bounds, so the fit
+        takes them as weights and its errors from the scatter about the power law.
 
     Returns
     -------
@@ -309,7 +320,7 @@ def analyse_ladder(
             sigmas = np.where(use, paired / abs(f[-1]), sigmas)
             fit_se = np.append(paired[:-1], np.nanmin(paired[:-1]))
     errors[-1] = sigmas[-1] = math.nan
-    fit = fit_convergence(h, f, fit_se)
+    fit = fit_convergence(h, f, fit_se, absolute=not deterministic)
     out: dict[str, Any] = {
         "errors": errors,
         "error_stderrs": sigmas,

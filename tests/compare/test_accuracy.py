@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from compare.accuracy import KNOBS, knobs_for, parse_knob
+from compare.accuracy import KNOBS, accuracy_study, knobs_for, parse_knob
 from compare.cli import main
 from compare.convergence import (
     analyse_ladder,
@@ -18,6 +18,7 @@ from compare.convergence import (
     select_cheapest,
     statistical_floor,
 )
+from compare.experiments import SweepOptions
 from compare.scene import SceneError, load_scene
 from compare.schema import SECTIONS
 
@@ -137,3 +138,63 @@ def test_bad_knob_exits_2_and_writes_nothing(tmp_path, capsys):
     assert "vertex.time_step_safety" in capsys.readouterr().err
     assert main([*argv, "--target", "1.5"]) == 2
     assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- the real models
+
+# The quick scene as it is (12 x 8 honeycomb, LB of 7, 10 flow lengths); v0 = 2 v_th with v_th
+# from the first bracket (--quick). One process, no cache: the CPU seconds are this run's.
+OPTIONS = SweepOptions(workers=1, cache_dir=None, progress=False)
+
+
+def _study(model: str, knob: str, settings: list[float], seeds: int | None = None):
+    scene = load_scene("quick")
+    return accuracy_study(
+        scene,
+        model,
+        [parse_knob(f"{knob}={','.join(map(str, settings))}", model, scene)],
+        OPTIONS,
+        quick=True,
+        seeds=seeds,
+    )
+
+
+@pytest.mark.validate
+def test_vertex_time_step_ladder_converges_with_a_fitted_order():
+    # The driven line L used to change with the time step (its walk broke exact ties of the
+    # relaxed honeycomb by round-off): the LB velocity then jumped between 0.0437 and 0.0474 m/s
+    # along the ladder. With the line fixed the ladder converges. Safety 0.8 is kept although
+    # T1s flip back and forth there (195 T1s against 56 at 0.05): its error is the largest.
+    study = _study("vertex", "vertex.time_step_safety", [0.8, 0.4, 0.2, 0.1, 0.05])
+    (ladder,) = study.ladders
+    lb = ladder.analysis["lb_relative_velocity"]
+    assert lb["fit"].regular, lb["fit"].reason
+    assert math.isfinite(lb["fit"].order_stderr) and lb["fit"].order > 0
+    assert lb["monotone"]
+    errors = lb["errors"][:-1]
+    # The error of the coarsest setting is the largest and is above 1 % of the finest value.
+    assert errors[0] == errors.max() and errors[0] > 0.01
+    # The mean foam velocity converges at the order of the explicit step, 1 (vertex/integrate.py),
+    # within 3 standard errors.
+    foam = ladder.analysis["mean_foam_velocity"]["fit"]
+    assert foam.regular, foam.reason
+    assert abs(foam.order - 1.0) < 3 * foam.order_stderr
+
+
+@pytest.mark.validate
+def test_potts_resolution_ladder_finds_its_floor_and_cost_exponent():
+    # 3 seeds per setting (the default for the Potts model): the error bars are their scatter.
+    settings = [16, 25, 49, 100, 196]
+    study = _study("potts", "potts.pixels_per_bubble", settings)
+    (ladder,) = study.ladders
+    assert len(ladder.settings) >= 4 and study.seeds == 3
+    lb = ladder.analysis["lb_relative_velocity"]
+    # Where the error stops falling: from there on every error is within 2 error bars of zero;
+    # at 16 sites a bubble is 4 pixels across and the error is above its bars.
+    assert lb["floor"] is not None and lb["floor"] > 0
+    # Cost against lattice size: per MCS the sweep tries each boundary site once (~ bubbles x
+    # sqrt(pixels)); a run is 500 relaxation MCS plus 10 flow lengths of sqrt(pixels) / v0 MCS
+    # each; so CPU ~ sites^0.5 .. sites^1 at a fixed number of bubbles.
+    cost = lb["cost_exponent"]
+    assert cost is not None and math.isfinite(cost.exponent_stderr)
+    assert 0.5 - 2 * cost.exponent_stderr < cost.exponent < 1.0 + 2 * cost.exponent_stderr
