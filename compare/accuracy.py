@@ -477,22 +477,34 @@ def _size(scene: Scene, model: str) -> float:
     return float(bubbles * (scene["potts.pixels_per_bubble"] if model == "potts" else 1))
 
 
-def _observable_velocity(scene: Scene, model: str, quick: bool, options) -> tuple[float, str]:
-    """The threshold v0 = 2 v_th is read from: measured, or (quick) the first bracket."""
+def _observable_velocity(
+    scene: Scene, model: str, quick: bool, options
+) -> tuple[float, str, float]:
+    """The threshold v0 = 2 v_th is read from (measured, or with --quick the first bracket's
+    centre), what it is, and the seconds the search cost (the runs' wall time)."""
     from .experiments import first_bracket, model_threshold
 
     low, high = first_bracket(scene, model)
     guess = math.sqrt(low * high)
     if quick:
-        return guess, "first bracket (eq vth scaled to the scene), not measured: --quick"
+        return guess, "first bracket (eq vth scaled to the scene), not measured: --quick", 0.0
     measured = model_threshold(scene, model, options)
+    seconds = sum(float(r.details.get("wall_seconds") or 0.0) for r in measured.runs)
     if measured.measured:
         lo, hi = measured.interval
-        return measured.v_threshold, (
-            f"measured: {measured.v_threshold:.4g}, 95 % interval {lo:.4g} .. {hi:.4g}, "
-            f"{len(measured.runs)} runs"
+        return (
+            measured.v_threshold,
+            (
+                f"measured: {measured.v_threshold:.4g}, 95 % interval {lo:.4g} .. {hi:.4g}, "
+                f"{len(measured.runs)} runs, {seconds:.0f} s"
+            ),
+            seconds,
         )
-    return guess, f"first bracket: the threshold search did not measure one ({measured.reason})"
+    return (
+        guess,
+        f"first bracket: the threshold search did not measure one ({measured.reason})",
+        seconds,
+    )
 
 
 def accuracy_study(
@@ -531,7 +543,7 @@ def accuracy_study(
     from .experiments import seed_changes_the_foam
 
     start = time.perf_counter()
-    v_th, source = _observable_velocity(scene, model, quick, options)
+    v_th, source, search_seconds = _observable_velocity(scene, model, quick, options)
     v0 = VELOCITY_FACTOR * v_th
     at_v0 = scene.with_overrides([f"effects.flow.velocity={v0!r}"])
     notes = []
@@ -580,7 +592,7 @@ def accuracy_study(
     per_ladder: dict[int, list[list[dict[str, Any]]]] = {}
     for index, first, last in slices:
         per_ladder.setdefault(index, []).append(summaries[first:last])
-    total_cpu = sum(_cpu(s) for s in summaries)
+    total_cpu = search_seconds + sum(_cpu(s) for s in summaries)
     for index, ladder in enumerate(ladders):
         groups = per_ladder[index]
         for name, (value_key, stderr_key) in OBSERVABLES.items():

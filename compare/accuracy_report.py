@@ -225,7 +225,11 @@ def write_accuracy(study: AccuracyStudy, out_dir: Path, command: str) -> list[st
         ("v0", f"{study.v0:.4g} {study.units.get('velocity', '')} = 2 v_th"),
         ("v_th", study.v_threshold_source),
         ("seeds per setting", str(study.seeds)),
-        ("CPU time", f"{study.cpu_seconds:.0f} s summed over the runs"),
+        (
+            "CPU time",
+            f"{study.cpu_seconds:.0f} s: the ladders' runs (process time after the kernels are "
+            "loaded) and the threshold search (its runs' wall time)",
+        ),
         ("wall time", f"{study.wall_seconds:.0f} s ({machine_load()} at the end)"),
     ]
     body = [html.definition_list(header)]
