@@ -198,3 +198,41 @@ def test_potts_resolution_ladder_finds_its_floor_and_cost_exponent():
     cost = lb["cost_exponent"]
     assert cost is not None and math.isfinite(cost.exponent_stderr)
     assert 0.5 - 2 * cost.exponent_stderr < cost.exponent < 1.0 + 2 * cost.exponent_stderr
+
+
+@pytest.mark.validate
+@pytest.mark.parametrize("model", ["vertex", "potts"])
+def test_quick_accuracy_map_is_written_within_three_minutes(model, tmp_path):
+    # The budget: foam accuracy quick --model M --quick under 3 minutes on 2 cores
+    # (measured 13-15 s on a quiet machine, 50-80 s at a load of 13). One process here.
+    import time
+
+    import pandas as pd
+
+    out = tmp_path / "map"
+    start = time.perf_counter()
+    argv = ["accuracy", "quick", "--model", model, "--quick", "--workers", "1", "--no-cache"]
+    assert main([*argv, "--quiet", "--out", str(out)]) == 0
+    assert time.perf_counter() - start < 180.0
+    table = pd.read_csv(out / "accuracy.csv")
+    assert list(table.columns[:8]) == [
+        "model",
+        "knob",
+        "setting",
+        "observable",
+        "value",
+        "stderr",
+        "error",
+        "cpu_seconds",
+    ]
+    knobs = set(table["knob"])
+    assert knobs == {
+        "foam.box",
+        "vertex.time_step_safety" if model == "vertex" else "potts.pixels_per_bubble",
+    }
+    for knob in knobs:
+        assert (out / f"knob-{knob}.png").stat().st_size > 1000
+        assert table[table["knob"] == knob]["setting"].nunique() >= 4
+    page = (out / "index.html").read_text()
+    # Self-contained: the figures embedded, no address (":" is not a base64 character).
+    assert "data:image/png;base64," in page and "http:" not in page and "https:" not in page
