@@ -25,12 +25,16 @@ from vertex import (
     VertexModel,
     relax,
 )
+from vertex.flip_backs import FLIP_BACK_WINDOW, find_flip_backs, most_flips_of_one_edge
+from vertex.flow import line_mean_x
 from vertex.geometry import bubble_polygons, face_first_half_edges, half_edge_vectors
 
+from ..analysis import net_t1s
 from ..foam.network import FoamNetwork
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene
 from ..schema.core import FRICTION, T1, TENSION
+from .line_window import APPROACH_RADII, line_approach_time, line_gaps
 
 __all__ = ["run_vertex", "scene_units", "draw_mesh"]
 
@@ -103,6 +107,8 @@ def run_vertex(
             scene["effects.t1.epsilon"],
             scene["effects.t1.new_length_ratio"],
             scene["effects.t1.per_step"],
+            scene["effects.t1.rule"],
+            scene["effects.t1.refractory_time"],
         )
     epsilon = t1.epsilon if t1 is not None else T1["epsilon"].default
     rule = TimeStepRule(
@@ -137,6 +143,7 @@ def run_vertex(
     v0_si = scene["effects.flow.velocity"] if has_flow else 0.0
     v0 = v0_si / units.velocity
     model = VertexModel(mesh, tuple(terms), friction, rule, t1, v0 if has_flow else None)
+    line_start = line_mean_x(model.mesh, model.state.line_vertices) if has_flow else None
     duration = _duration_seconds(scene, units) / units.time
 
     def report_progress(elapsed: float, total: float) -> None:
@@ -147,12 +154,14 @@ def run_vertex(
     notes.extend(result.notes)
     state = result.state
     trajectory = _trajectory_si(result.samples, units)
-    events = [e for e in result.t1_events if not e["refused"]]
-    if events:
-        t1_table = pd.DataFrame(events)[list(T1_COLUMNS)]
-        t1_table["time"] = t1_table["time"] * units.time
-    else:
-        t1_table = empty_t1_table()
+    t1_table = _t1_table(result.t1_events, units)
+    flip_backs = int(t1_table["flip_back"].sum())
+    if flip_backs:
+        notes.append(
+            f"{flip_backs} of {len(t1_table)} T1s undo the one before within "
+            f"{FLIP_BACK_WINDOW} reduced time units (rule = {t1.rule}); the migration verdict "
+            "counts net T1s"
+        )
     dt_mean = state.dt_sum / max(state.steps, 1)
     extra.update(
         {
@@ -166,6 +175,11 @@ def run_vertex(
                 "max": state.dt_max * units.time,
             },
             "t1_refused": state.t1_refused,
+            "t1_flip_backs": flip_backs,
+            "t1_net": int(net_t1s(t1_table).sum()),
+            "t1_most_flips_of_one_edge": most_flips_of_one_edge(t1_table["edge"].to_numpy()),
+            "t1_flip_back_window_s": FLIP_BACK_WINDOW * units.time,
+            "t1_rule": t1.rule if t1 is not None else None,
             "line_events": [
                 {"time": e["time"] * units.time, "reason": e["reason"]} for e in result.line_events
             ],
@@ -178,6 +192,10 @@ def run_vertex(
     window_end = None
     if model.invalid_time is not None:
         window_end = float(trajectory["time"].iloc[-1])
+    if line_start is not None and scene.has("large_bubble"):
+        window_end = _end_before_line(
+            scene, model, result, trajectory, units, line_start, v0_si, window_end, notes, extra
+        )
     final = model.mesh
     reference_pressure = (
         scene["effects.pressure.reference_pressure"] if scene.has("effects.pressure") else 1.0
@@ -198,11 +216,72 @@ def run_vertex(
     )
 
 
+def _t1_table(raw_events: list[dict[str, Any]], units: ReducedUnits) -> pd.DataFrame:
+    """The performed T1s in SI, with ``flip_back`` (bool) and ``undoes`` (row of the T1 it
+    undoes, -1) from :func:`vertex.flip_backs.find_flip_backs` (window in reduced time)."""
+    events = [e for e in raw_events if not e["refused"]]
+    if not events:
+        table = empty_t1_table()
+        table["flip_back"] = pd.Series(dtype=bool)
+        table["undoes"] = pd.Series(dtype="int64")
+        return table
+    table = pd.DataFrame(events)[list(T1_COLUMNS)].reset_index(drop=True)
+    undoes = find_flip_backs(
+        table["time"].to_numpy(),
+        *(table[f"bubble_{x}"].to_numpy() for x in "abcd"),
+    )
+    table["time"] = table["time"] * units.time
+    table["flip_back"] = undoes >= 0
+    table["undoes"] = undoes
+    return table
+
+
 def _duration_seconds(scene: Scene, units: ReducedUnits) -> float:
     """run.duration in s (``compare.api`` converts flow lengths first; direct callers may not)."""
     if scene["run.duration_unit"] == "flow_length":
         return scene["run.duration"] * units.length / scene["effects.flow.velocity"]
     return scene["run.duration"]
+
+
+def _end_before_line(
+    scene, model, result, trajectory, units, line_start, v0_si, window_end, notes, extra
+) -> float | None:
+    """Cut the window before the LB comes within one LB radius of the line L
+    (:mod:`compare.adapters.line_window`); record when, and say so."""
+    rewalks = [
+        {"time": e["time"] * units.time, "x": e["x"] * units.length} for e in result.line_events
+    ]
+    gaps = line_gaps(
+        trajectory,
+        float(model.mesh.box[0]) * units.length,
+        line_start * units.length,
+        v0_si,
+        rewalks,
+    )
+    time = trajectory["time"].to_numpy(float)
+    approach = line_approach_time(time, gaps, after=scene["run.transient"])
+    extra["lb_reaches_line_at"] = approach
+    window = time >= scene["run.transient"]
+    # How close the LB came to L after the transient, in LB radii from its edge: the report
+    # shows it, since L's imposed velocity reaches further than contact in a small box.
+    extra["lb_line_gap_min_radii"] = float(gaps[window].min()) if window.any() else None
+    if approach is None:
+        return window_end
+    before = time[time < approach]
+    inside = before[before >= scene["run.transient"]]
+    if inside.size < 3:
+        notes.append(
+            f"the LB came within {APPROACH_RADII:g} LB radius of the line L at t = "
+            f"{approach:.4g} s, before the measurement window held 3 samples: the window is "
+            "not cut and the run is no evidence (verdict invalid)"
+        )
+        return window_end
+    end = float(inside[-1])
+    notes.append(
+        f"measurement window ends at t = {end:.4g} s: the LB came within {APPROACH_RADII:g} LB "
+        f"radius of the driven line L at t = {approach:.4g} s"
+    )
+    return end if window_end is None else min(end, window_end)
 
 
 def _trajectory_si(samples: dict[str, np.ndarray], units: ReducedUnits) -> pd.DataFrame:
