@@ -217,9 +217,7 @@ KNOBS: dict[str, Knob] = {
 }
 # The ladders of --quick: four settings, the most expensive ones left out.
 QUICK_LADDERS: dict[str, tuple[float, ...]] = {
-    # 0.8 is left out: there T1s flip back and forth (195 T1s against 56 at 0.05 on the
-    # quick scene) and the error is not yet a power of dt.
-    "vertex.time_step_safety": (0.4, 0.2, 0.1, 0.05),
+    "vertex.time_step_safety": (0.8, 0.4, 0.2, 0.1),
     "vertex.max_displacement": (0.8, 0.4, 0.2, 0.1),
     "effects.t1.new_length_ratio": (3.0, 2.0, 1.5, 1.25),
     "effects.pressure.reference_pressure": (0.5, 1.0, 2.0, 4.0),
@@ -376,20 +374,29 @@ def timed_runner(scene: dict[str, Any], model: str) -> dict[str, Any]:
 def paired_stderr(runs: list[dict[str, Any]], reference: list[dict[str, Any]], name: str) -> float:
     """Standard error of (setting - reference) for ``name`` from paired runs.
 
-    Seed k of the setting is paired with seed k of the reference. With ``PAIRED_SEEDS`` seeds
-    or more the error is the scatter of the seeds' differences, std / sqrt(n); with fewer, block
-    b is also paired with block b (the same stretch of the window) and the error is that of the
-    mean of the pooled block differences (an upper bound: events a few samples apart in the two
-    runs make large block differences that cancel in the window's mean). What the two share
+    Seed k of the setting is paired with seed k of the reference, and block b with block b
+    (the same stretch of the window): the error is that of the mean of the pooled block
+    differences (an upper bound: events a few samples apart in the two runs make large block
+    differences that cancel in the window's mean), or with ``PAIRED_SEEDS`` seeds or more the
+    scatter of the seeds' differences, std / sqrt(n), when that is larger. What the two share
     (the same foam and, for a deterministic model, nearly the same trajectory) cancels: this
     is the error of the numerics, not of the finite window (the ``run.duration`` knob measures
     that). NaN when blocks are missing or do not pair.
     """
     if len(runs) != len(reference):
         return math.nan
+    scatter = math.nan
     if len(runs) >= PAIRED_SEEDS:
         d = np.array([a[name] - b[name] for a, b in zip(runs, reference, strict=True)], float)
-        return float(np.std(d, ddof=1) / math.sqrt(d.size)) if np.isfinite(d).all() else math.nan
+        scatter = float(np.std(d, ddof=1) / math.sqrt(d.size)) if np.isfinite(d).all() else math.nan
+    blocks = _paired_blocks(runs, reference, name)
+    # Seeds whose foams relax to the same honeycomb give the same run: their scatter is 0
+    # and says nothing; the block estimate then bounds the error.
+    return float(np.nanmax([scatter, blocks])) if np.isfinite([scatter, blocks]).any() else math.nan
+
+
+def _paired_blocks(runs: list[dict[str, Any]], reference: list[dict[str, Any]], name: str) -> float:
+    """Standard error of the mean of the pooled block differences (NaN without blocks)."""
     differences = []
     for a, b in zip(runs, reference, strict=True):
         blocks_a = (a.get("accuracy_blocks") or {}).get(name)
@@ -627,7 +634,7 @@ def accuracy_study(
                 data["cpu_seconds"],
                 targets,
                 data.get("paired_stderr"),
-                deterministic=model == "vertex" and seeds == 1 and ladder.knob.paired,
+                deterministic=model == "vertex" and ladder.knob.paired,
             )
     return AccuracyStudy(
         model=model,

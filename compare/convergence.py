@@ -32,6 +32,8 @@ __all__ = [
 COVERAGE = 2.0
 # A power law f0 + C h^p has three parameters: one more point than that leaves a residual.
 MIN_SETTINGS_FOR_ORDER = 4
+# The orders a fit may take; one that ends on a bound is no power law.
+ORDER_BOUNDS = (0.05, 10.0)
 
 
 def relative_errors(
@@ -112,7 +114,7 @@ def _three_point_order(h: NDArray, f: NDArray) -> float:
     ratio = h[-3] / h[-2]
     if d_fine == 0 or d_coarse / d_fine <= 0 or ratio <= 1:
         return 1.0
-    return float(np.clip(math.log(d_coarse / d_fine) / math.log(ratio), 0.1, 8.0))
+    return float(np.clip(math.log(d_coarse / d_fine) / math.log(ratio), 0.1, 8.0))  # in bounds
 
 
 def fit_convergence(
@@ -171,7 +173,7 @@ def fit_convergence(
             p0=[f[-1], c0, p0],
             sigma=se,
             absolute_sigma=absolute,
-            bounds=([-np.inf, -np.inf, 0.05], [np.inf, np.inf, 10.0]),
+            bounds=([-np.inf, -np.inf, ORDER_BOUNDS[0]], [np.inf, np.inf, ORDER_BOUNDS[1]]),
             maxfev=20000,
         )
     except (RuntimeError, ValueError) as error:
@@ -193,6 +195,12 @@ def fit_convergence(
                 "the values do not change with the setting by more than their errors "
                 f"(C = {c:.3g} +- {errors[1]:.2g} at the coarsest setting): no order to fit"
             ),
+        )
+    if min(p - ORDER_BOUNDS[0], ORDER_BOUNDS[1] - p) < 1e-3:
+        return ConvergenceFit(
+            False,
+            **fit,
+            reason=f"the fitted order ran to the edge of its range ({p:.3g}): not a power law",
         )
     if not (math.isfinite(errors[2]) and COVERAGE * errors[2] < p):
         return ConvergenceFit(
@@ -290,9 +298,9 @@ def analyse_ladder(
         weighs like the best-determined setting): a deterministic model's settings share
         most of their window's fluctuation, and it cancels in the difference.
     deterministic : bool
-        One run per setting of a model without noise (the vertex model on one foam): the
-        settings differ only by their numerics, the error bars are upper bounds, so the fit
-        takes them as weights and its errors from the scatter about the power law.
+        A model without noise (the vertex model): on each foam the settings differ only by
+        their numerics, the error bars are upper bounds, so the fit takes them as weights and
+        its errors from the scatter about the power law.
 
     Returns
     -------
