@@ -16,20 +16,22 @@ converge to.
 from __future__ import annotations
 
 import math
-import os
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from .scene import Scene, SceneError
+from .accuracy_knobs import KNOBS, QUICK_DEFAULT, QUICK_LADDERS, Knob, knobs_for, parse_knob
+from .accuracy_runs import _cpu, machine_load, paired_stderr, timed_runner
+from .scene import Scene
 from .sweep import RunSpec, run_many
 
 __all__ = [
     "Knob",
     "KNOBS",
+    "QUICK_DEFAULT",
+    "QUICK_LADDERS",
     "knobs_for",
     "parse_knob",
     "Ladder",
@@ -37,10 +39,9 @@ __all__ = [
     "accuracy_study",
     "OBSERVABLES",
     "timed_runner",
+    "machine_load",
 ]
 
-# Observables read from each run's summary (value key, stderr key; None: from the seeds'
-# scatter only) and the threshold, which needs a threshold search per setting.
 OBSERVABLES: dict[str, tuple[str, str | None]] = {
     "lb_relative_velocity": ("lb_relative_velocity", "lb_relative_velocity_stderr"),
     "mean_foam_velocity": ("mean_foam_velocity", None),
@@ -49,371 +50,9 @@ THRESHOLD = "threshold"
 # Seeds per Potts setting unless --seeds says otherwise: the error bars (and so the target
 # choice and the floor) come from the scatter of the seeds, which one run cannot give.
 POTTS_MIN_SEEDS = 3
-# Blocks a single-seed setting is paired with the reference on: the window's own 8. Finer
-# blocks were tried (32 on the quick scene's time-step ladder): their differences are dominated
-# by T1s that happen a few samples apart in the two runs, which cancel over a longer block, and
-# they gave larger error bars (1.1 % against 0.78 % at safety 0.4).
-PAIRED_BLOCKS = 8
-# With this many seeds per setting the difference's error is the scatter of the seeds' paired
-# differences instead (independent foams or noise: no block artefacts).
-PAIRED_SEEDS = 3
 # The observable velocity: twice the threshold, well into migration (a plug run at v0 ~ v_th
 # has a relative velocity of -v0 and the error would measure the vote, not the velocity).
 VELOCITY_FACTOR = 2.0
-
-
-@dataclass(frozen=True)
-class Knob:
-    """One accuracy knob and its default ladder.
-
-    Attributes
-    ----------
-    name : str
-        What ``--knob`` calls it: a scene key, or ``foam.box`` (foam.nx and foam.ny together).
-    models : tuple of str
-        The models it applies to.
-    ladder : tuple of float
-        Default settings, coarsest first, the most accurate last (absolute values, or factors
-        of the scene's value when ``relative``).
-    relative : bool
-        Settings are factors of the scene's own value (box side, run length).
-    integer : bool
-        Settings are whole numbers.
-    paired : bool
-        A setting's runs pair block by block with the reference's (same window, same seeds),
-        so the error bar of a difference comes from paired blocks (:func:`paired_stderr`);
-        not for the run length (other windows) or the number of seeds.
-    resolution : callable
-        ``resolution(setting) -> h``, positive, going to 0 towards the exact answer.
-    what : str
-        One line for the report: what refining it means.
-    """
-
-    name: str
-    models: tuple[str, ...]
-    ladder: tuple[float, ...]
-    resolution: Callable[[float], float]
-    what: str
-    relative: bool = False
-    integer: bool = False
-    paired: bool = True
-
-    def settings(self, scene: Scene, ladder: tuple[float, ...] | None = None) -> list[float]:
-        """The ladder in scene units (factors applied)."""
-        values = list(ladder or self.ladder)
-        if self.relative:
-            values = [v * self.base(scene) for v in values]
-        return [int(round(v)) for v in values] if self.integer else [float(v) for v in values]
-
-    def base(self, scene: Scene) -> float:
-        """The scene's own value of the knob."""
-        return float(scene["foam.nx"] if self.name == "foam.box" else scene[self.name])
-
-    def overrides(self, scene: Scene, setting: float) -> list[str]:
-        """Scene overrides that put the knob at ``setting``."""
-        if self.name == "foam.box":
-            factor = setting / scene["foam.nx"]
-            ny = max(2, round(scene["foam.ny"] * factor))
-            if scene["foam.kind"] == "hexagonal":
-                ny += ny % 2
-            return [f"foam.nx={int(setting)}", f"foam.ny={ny}"]
-        if self.name == "compare.seeds_per_velocity":
-            return [f"compare.seeds_per_velocity={int(setting)}"]
-        if self.name == "potts.tile_visit_mcs" and scene["potts.tile_size"] == 0:
-            # The visit length only exists on a tiled sweep: tiles three bubbles wide.
-            side = max(8, round(3 * math.sqrt(scene["potts.pixels_per_bubble"])))
-            return [f"potts.tile_size={side}", f"potts.tile_visit_mcs={setting!r}"]
-        value = int(setting) if self.integer else float(setting)
-        return [f"{self.name}={value!r}"]
-
-
-def _inverse(x: float) -> float:
-    return 1.0 / x
-
-
-KNOBS: dict[str, Knob] = {
-    k.name: k
-    for k in (
-        Knob(
-            "vertex.time_step_safety",
-            ("vertex",),
-            (0.8, 0.4, 0.2, 0.1, 0.05, 0.025),
-            float,
-            "dt as a fraction of the stability limit; h = the fraction",
-        ),
-        Knob(
-            "vertex.max_displacement",
-            ("vertex",),
-            (0.8, 0.4, 0.2, 0.1, 0.05),
-            float,
-            "largest vertex move per step [epsilon]; h = the cap",
-        ),
-        Knob(
-            "effects.t1.new_length_ratio",
-            ("vertex",),
-            (3.0, 2.0, 1.5, 1.25, 1.125),
-            lambda r: r - 1.0,
-            "epsilon'/epsilon after a T1, towards a zero-length exchange; h = ratio - 1",
-        ),
-        Knob(
-            "effects.pressure.reference_pressure",
-            ("vertex",),
-            (0.5, 1.0, 2.0, 4.0, 8.0),
-            _inverse,
-            "gas stiffness P0 towards the incompressible limit; h = 1 / P0",
-            relative=True,
-        ),
-        Knob(
-            "potts.pixels_per_bubble",
-            ("potts",),
-            (25, 49, 100, 196, 400),
-            lambda n: n**-0.5,
-            "lattice sites per small bubble; h = 1 / sqrt(sites per bubble)",
-            integer=True,
-        ),
-        Knob(
-            "potts.neighbour_order",
-            ("potts",),
-            (1, 2, 3, 4, 5, 6),
-            _inverse,
-            "boundary-energy stencil order (isotropy of the tension); h = 1 / order",
-            integer=True,
-        ),
-        Knob(
-            "potts.tile_visit_mcs",
-            ("potts",),
-            (1.0, 0.5, 0.25, 0.125),
-            float,
-            "MCS a tile runs per visit (tiles 3 bubbles wide if the scene has none); h = visit",
-        ),
-        Knob(
-            "foam.box",
-            ("vertex", "potts"),
-            (1.0, 1.41421356, 2.0, 2.82842712),
-            _inverse,
-            "box side (nx, ny together, LB area fixed), factors of the scene's; h = 1 / nx",
-            relative=True,
-            integer=True,
-        ),
-        Knob(
-            "run.duration",
-            ("vertex", "potts"),
-            (0.5, 1.0, 2.0, 4.0),
-            _inverse,
-            "length of the run (the window is duration - transient); h = 1 / duration",
-            relative=True,
-            paired=False,
-        ),
-        Knob(
-            "compare.seeds_per_velocity",
-            ("potts",),
-            (1, 2, 4, 8),
-            _inverse,
-            "seeds averaged per setting (foam.seed, foam.seed + 1, ...); h = 1 / seeds",
-            integer=True,
-            paired=False,
-        ),
-    )
-}
-# The ladders of --quick: four settings, the most expensive ones left out.
-QUICK_LADDERS: dict[str, tuple[float, ...]] = {
-    "vertex.time_step_safety": (0.8, 0.4, 0.2, 0.1),
-    "vertex.max_displacement": (0.8, 0.4, 0.2, 0.1),
-    "effects.t1.new_length_ratio": (3.0, 2.0, 1.5, 1.25),
-    "effects.pressure.reference_pressure": (0.5, 1.0, 2.0, 4.0),
-    "potts.pixels_per_bubble": (25, 49, 100, 196),
-    "potts.neighbour_order": (1, 2, 4, 6),
-    "potts.tile_visit_mcs": (1.0, 0.5, 0.25, 0.125),
-    "foam.box": (1.0, 1.25, 1.5, 2.0),
-    "run.duration": (0.5, 1.0, 1.5, 2.0),
-    "compare.seeds_per_velocity": (1, 2, 3, 4),
-}
-# What --quick studies when no --knob is given (the ladders the issue's acceptance names).
-QUICK_DEFAULT = {
-    "vertex": ("vertex.time_step_safety", "foam.box"),
-    "potts": ("potts.pixels_per_bubble", "foam.box"),
-}
-
-
-def knobs_for(model: str) -> list[str]:
-    """Names of the knobs that apply to ``model``."""
-    return [name for name, knob in KNOBS.items() if model in knob.models]
-
-
-def parse_knob(text: str, model: str, scene: Scene) -> tuple[Knob, list[float] | None]:
-    """``NAME`` or ``NAME=v1,v2,...`` (settings coarsest first) -> the knob and its settings.
-
-    Raises
-    ------
-    SceneError
-        Naming the knob: an unknown name, a physics key, a knob of the other model, fewer than
-        4 settings, or a setting the scene schema refuses.
-    """
-    name, _, given = text.partition("=")
-    name = name.strip()
-    allowed = ", ".join(knobs_for(model))
-    if name not in KNOBS or model not in KNOBS[name].models:
-        role = _key_role(name)
-        why = {
-            "physics": "it is physics, not numerics: changing it changes the answer, there is "
-            "no exact setting to converge to",
-            "": "no such knob",
-        }.get(role, f"it has role {role!r} and no ladder here")
-        if name in KNOBS:
-            why = f"it is a knob of the {' and '.join(KNOBS[name].models)} model"
-        raise SceneError(
-            f"--knob {name!r} is not allowed for the {model} model ({why}): expected one of "
-            f"{allowed}"
-        )
-    knob = KNOBS[name]
-    if not given:
-        return knob, None
-    try:
-        settings = [float(v) for v in given.split(",") if v.strip()]
-    except ValueError:
-        raise SceneError(
-            f"--knob {text!r}: settings of {name} must be numbers separated by commas"
-        ) from None
-    if len(settings) < 4:
-        raise SceneError(
-            f"--knob {text!r}: {name} needs at least 4 settings (coarsest first), got "
-            f"{len(settings)}"
-        )
-    for setting in settings:
-        value = setting * knob.base(scene) if knob.relative else setting
-        try:
-            scene.with_overrides(knob.overrides(scene, round(value) if knob.integer else value))
-        except SceneError as error:
-            raise SceneError(
-                f"--knob {name}: setting {setting:g} is not allowed: {error}"
-            ) from None
-    return knob, settings
-
-
-def _key_role(name: str) -> str:
-    """The schema role of a scene key ('' when there is no such key)."""
-    from .schema import SECTIONS
-
-    section, _, key = name.rpartition(".")
-    spec = SECTIONS.get(section, {}).get(key)
-    return spec.role if spec is not None else ""
-
-
-# --------------------------------------------------------------------------- CPU time per run
-
-_WARM: set[tuple] = set()
-
-
-def _warm_up(scene: Scene, model: str) -> None:
-    """Run the scene once for a moment, untimed, the first time this process meets its kind.
-
-    The first run in a process loads the numba kernels from the disk cache (seconds); without
-    this the first setting of a ladder would carry that cost.
-    """
-    sections = tuple(
-        s for s in ("effects.t1", "effects.pressure", "effects.friction") if scene.has(s)
-    )
-    kind = (model, sections, scene["potts.tile_size"] > 0, scene["potts.neighbour_order"])
-    if kind in _WARM:
-        return
-    _WARM.add(kind)
-    from .api import run
-
-    # Relaxation on (its kernels are other specialisations: the Potts relaxation compiles the
-    # drive term out), but only a few of its steps.
-    short = scene.with_overrides(
-        [
-            "run.duration=0.05",
-            "run.transient=0.0",
-            "run.samples=10",
-            "potts.relax_mcs=2",
-            "vertex.relax_max_steps=20",
-        ]
-    )
-    try:
-        run(short, model)
-    except Exception:  # noqa: BLE001 - a warm-up that cannot measure has still compiled
-        pass
-
-
-def timed_runner(scene: dict[str, Any], model: str) -> dict[str, Any]:
-    """:func:`compare.sweep.default_runner` plus ``cpu_seconds``, the process CPU time of the
-    run (s) after a warm-up that loads the kernels (so compilation is not counted), and
-    ``accuracy_blocks``: per observable, its means over ``PAIRED_BLOCKS`` equal stretches of
-    the window (at least 4 samples each), which pair a setting with the reference."""
-    from .analysis import _block_velocities
-    from .api import run
-    from .scene import resolve
-
-    resolved = resolve(scene)
-    _warm_up(resolved, model)
-    start = time.process_time()
-    result = run(resolved, model)
-    cpu = time.process_time() - start
-    summary = result.summary
-    summary["cpu_seconds"] = cpu
-    start, end = summary["window"]
-    traj = result.trajectory
-    window = traj[(traj["time"] >= start) & (traj["time"] <= end)]
-    t = window["time"].to_numpy(float)
-    blocks = max(2, min(PAIRED_BLOCKS, t.size // 4))
-    lb = _block_velocities(t, window["lb_x"].to_numpy(float), blocks)
-    edges = np.linspace(t[0], t[-1], blocks + 1)
-    foam = [
-        float(window["mean_foam_vx"].to_numpy(float)[(t >= a) & (t <= b)].mean())
-        for a, b in zip(edges[:-1], edges[1:], strict=True)
-    ]
-    offset = summary["lb_velocity"] - summary["lb_relative_velocity"]
-    summary["accuracy_blocks"] = {
-        "lb_relative_velocity": [float(v - offset) for v in lb],
-        "mean_foam_velocity": foam,
-    }
-    return summary
-
-
-def paired_stderr(runs: list[dict[str, Any]], reference: list[dict[str, Any]], name: str) -> float:
-    """Standard error of (setting - reference) for ``name`` from paired runs.
-
-    Seed k of the setting is paired with seed k of the reference, and block b with block b
-    (the same stretch of the window): the error is that of the mean of the pooled block
-    differences (an upper bound: events a few samples apart in the two runs make large block
-    differences that cancel in the window's mean), or with ``PAIRED_SEEDS`` seeds or more the
-    scatter of the seeds' differences, std / sqrt(n), when that is larger. What the two share
-    (the same foam and, for a deterministic model, nearly the same trajectory) cancels: this
-    is the error of the numerics, not of the finite window (the ``run.duration`` knob measures
-    that). NaN when blocks are missing or do not pair.
-    """
-    if len(runs) != len(reference):
-        return math.nan
-    scatter = math.nan
-    if len(runs) >= PAIRED_SEEDS:
-        d = np.array([a[name] - b[name] for a, b in zip(runs, reference, strict=True)], float)
-        scatter = float(np.std(d, ddof=1) / math.sqrt(d.size)) if np.isfinite(d).all() else math.nan
-    blocks = _paired_blocks(runs, reference, name)
-    # Seeds whose foams relax to the same honeycomb give the same run: their scatter is 0
-    # and says nothing; the block estimate then bounds the error.
-    return float(np.nanmax([scatter, blocks])) if np.isfinite([scatter, blocks]).any() else math.nan
-
-
-def _paired_blocks(runs: list[dict[str, Any]], reference: list[dict[str, Any]], name: str) -> float:
-    """Standard error of the mean of the pooled block differences (NaN without blocks)."""
-    differences = []
-    for a, b in zip(runs, reference, strict=True):
-        blocks_a = (a.get("accuracy_blocks") or {}).get(name)
-        blocks_b = (b.get("accuracy_blocks") or {}).get(name)
-        if not blocks_a or not blocks_b or len(blocks_a) != len(blocks_b):
-            return math.nan
-        differences += list(np.subtract(blocks_a, blocks_b))
-    d = np.array(differences, float)
-    if d.size < 3 or not np.isfinite(d).all():
-        return math.nan
-    return float(np.std(d, ddof=1) / math.sqrt(d.size))
-
-
-def _cpu(summary: dict[str, Any]) -> float:
-    """CPU seconds of a run; a run cached by another command has only its wall time."""
-    value = summary.get("cpu_seconds")
-    return float(value if value is not None else summary.get("wall_seconds") or 0.0)
 
 
 # --------------------------------------------------------------------------- the study
@@ -672,12 +311,3 @@ def _threshold_ladder(scene: Scene, model: str, ladder: Ladder, options) -> dict
         "cpu_seconds": np.array(cpu, float),
         "runs": np.array(runs),
     }
-
-
-def machine_load() -> str:
-    """The 1-minute load average and the core count (the machine is shared)."""
-    try:
-        load = os.getloadavg()[0]
-    except OSError:
-        return f"{os.cpu_count()} cores"
-    return f"load average {load:.1f} on {os.cpu_count()} cores"
