@@ -140,6 +140,43 @@ def test_bad_knob_exits_2_and_writes_nothing(tmp_path, capsys):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_threshold_observable_reads_each_setting_through_the_threshold_protocol(monkeypatch):
+    # A stand-in for the threshold search: v_th = 0.05 (1 + safety^2) with a 95 % interval of
+    # +-10 % in ln v_th and two runs of 1.5 s each. The ladder must carry the value, its standard
+    # error v_th * log_sigma, the summed seconds and the run count of every setting.
+    from types import SimpleNamespace
+
+    import compare.experiments as experiments
+    from compare.accuracy import Ladder, _threshold_ladder
+
+    def fake_threshold(scene, model, options):
+        v_th = 0.05 * (1.0 + scene["vertex.time_step_safety"] ** 2)
+        runs = [SimpleNamespace(details={"wall_seconds": 1.5})] * 2
+        return SimpleNamespace(v_threshold=v_th, log_sigma=0.1 / 1.96, measured=True, runs=runs)
+
+    monkeypatch.setattr(experiments, "model_threshold", fake_threshold)
+    knob = KNOBS["vertex.time_step_safety"]
+    settings = [0.8, 0.4, 0.2, 0.1]
+    ladder = Ladder(knob, settings, np.array(settings), np.ones(4))
+    data = _threshold_ladder(load_scene("quick"), "vertex", ladder, None)
+    expected = 0.05 * (1.0 + np.array(settings) ** 2)
+    np.testing.assert_allclose(data["value"], expected)
+    np.testing.assert_allclose(data["stderr"], expected * 0.1 / 1.96)
+    np.testing.assert_allclose(data["cpu_seconds"], 3.0)
+    assert list(data["runs"]) == [2, 2, 2, 2]
+    # f = 0.05 + 0.05 h^2: the fit finds order 2 and the limit 0.05.
+    result = analyse_ladder(
+        ladder.resolution,
+        ladder.sizes,
+        data["value"],
+        data["stderr"] * 1e-3,
+        data["cpu_seconds"],
+        (0.05,),
+    )
+    assert result["fit"].regular
+    assert abs(result["fit"].order - 2.0) < 0.05 and abs(result["fit"].limit - 0.05) < 1e-4
+
+
 # --------------------------------------------------------------------------- the real models
 
 # The quick scene as it is (12 x 8 honeycomb, LB of 7, 10 flow lengths); v0 = 2 v_th with v_th
