@@ -62,14 +62,19 @@ class SweepOptions:
     cache_dir: str | None = None
     progress: bool | None = None
 
-    def run(self, specs: list[RunSpec]) -> list[dict[str, Any]]:
-        """Run (or read from the cache) every spec; summaries in the same order."""
+    def run(self, specs: list[RunSpec], on_failure: str = "raise") -> list[dict[str, Any]]:
+        """Run (or read from the cache) every spec; summaries in the same order.
+
+        With ``on_failure = "report"`` a run that failed (twice) is a summary with verdict
+        "failed" instead of an error for the whole batch (:func:`compare.sweep.failed_summary`).
+        """
         return run_many(
             specs,
             workers=self.workers,
             scheduler=self.scheduler,
             cache_dir=self.cache_dir,
             progress=self.progress,
+            on_failure=on_failure,
         )
 
 
@@ -83,7 +88,15 @@ def _at_velocity(scene: Scene, v0: float) -> Scene:
     return scene.with_overrides([f"effects.flow.velocity={float(v0)!r}"])
 
 
-def _evidence(summary: dict[str, Any]) -> RunEvidence:
+def _evidence(summary: dict[str, Any], v0: float | None = None) -> RunEvidence:
+    if summary.get("verdict") == "failed":
+        # A run that failed twice is kept as no evidence, with its reason (a threshold search
+        # must not lose its other runs to one crash).
+        return RunEvidence(
+            v0=float(v0),
+            migrating=False,
+            details={"verdict": "failed", "invalid_reason": summary.get("invalid_reason", "")},
+        )
     stderr = summary.get("lb_relative_velocity_stderr")
     return RunEvidence(
         v0=float(summary["v0"]),
@@ -151,7 +164,8 @@ def classify_each(
 ) -> list[RunEvidence]:
     """One piece of evidence per entry of ``velocities`` (repeats are ensemble members)."""
     specs = [RunSpec(s, model) for s in ensemble_scenes(scene, model, velocities)]
-    return [_evidence(summary) for summary in options.run(specs)]
+    summaries = options.run(specs, on_failure="report")
+    return [_evidence(summary, v0) for summary, v0 in zip(summaries, velocities, strict=True)]
 
 
 def seed_changes_the_foam(scene: Scene) -> bool:
@@ -438,9 +452,11 @@ def _fit(curve: pd.DataFrame, ratio: float, exact: bool) -> tuple[VelocityLawFit
     v0 = np.sort(above["v0"].to_numpy(float))
     spacing = float(np.min(np.diff(v0))) if v0.size > 1 else math.inf
     on_a_point = float(np.min(np.abs(v0 - fit.v_threshold)))
-    if on_a_point < 0.5 * spacing and fit.v_threshold_stderr < spacing:
-        # The law's v_th sits on a data point with an error smaller than the points' spacing:
-        # the fit is pinned there by the law's singular onset, not measured (issue 9, item 5).
+    if on_a_point <= 2.0 * fit.v_threshold_stderr and fit.v_threshold_stderr < 0.25 * spacing:
+        # The law's v_th sits on a data point (within 2 of its errors) with an error far
+        # smaller than the points' spacing: the law's singular onset pins it there (a point just
+        # above v_th carries an infinite slope), so the error is not a measurement (issue 9,
+        # item 5: v_th = 0.04548 +- 0.00003 fitted to points from 0.04549).
         return None, (
             f"the fitted v_th = {fit.v_threshold:.4g} lands on the point v0 = "
             f"{v0[int(np.argmin(np.abs(v0 - fit.v_threshold)))]:.4g} with an error "

@@ -12,6 +12,7 @@ All state lives in :class:`VertexState` as plain arrays and scalars (a checkpoin
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -130,6 +131,10 @@ class VertexModel:
         self.invalid_time: float | None = None  # reduced time the network broke, if it did
         self.invalid_reason = ""
         self.line_events: list[dict[str, Any]] = []
+        # The run in progress (sample times, sampler, next sample): a checkpoint taken during
+        # a run (from its progress callback) carries it, so the resumed run samples as the
+        # uninterrupted one would.
+        self._plan: dict[str, Any] | None = None
         if flow_velocity is not None:
             if line_position is None:
                 line_position = self._far_from_large_bubble()
@@ -177,7 +182,15 @@ class VertexModel:
             data["new_edges"] = new_edges.edges.copy()
             data["new_edges_born"] = new_edges.born.copy()
             data["new_edges_clock"] = new_edges.clock
+        data["run_plan"] = self._plan_copy(self._plan)
         return data
+
+    @staticmethod
+    def _plan_copy(plan: dict[str, Any] | None) -> dict[str, Any] | None:
+        if plan is None:
+            return None
+        sampler = copy.deepcopy(vars(plan["sampler"]))
+        return {**plan, "times": plan["times"].copy(), "sampler": sampler}
 
     def restore(self, data: dict[str, Any]) -> None:
         """Continue from :meth:`checkpoint` output (of a model built with the same parameters).
@@ -213,6 +226,13 @@ class VertexModel:
             new_edges.edges = np.array(data.get("new_edges", []), dtype=np.int64)
             new_edges.born = np.array(data.get("new_edges_born", []), dtype=float)
             new_edges.clock = float(data.get("new_edges_clock", state.time))
+        self._plan = None
+        if data.get("run_plan") is not None:
+            plan = dict(data["run_plan"])
+            sampler = Sampler.__new__(Sampler)
+            sampler.__dict__.update(copy.deepcopy(plan["sampler"]))
+            self._plan = {**plan, "times": plan["times"].copy(), "sampler": sampler}
+            self._plan["restored"] = True
 
     def _lb_centroid(self) -> np.ndarray:
         self.stepper.evaluate(self.mesh, self.state.face_first)
@@ -297,6 +317,10 @@ class VertexModel:
     ) -> VertexResult:
         """Advance by ``duration`` [reduced time], sampling ``n_samples`` rows (both ends included).
 
+        After :meth:`restore` of a checkpoint taken during a run (from ``progress``), call it
+        with that run's ``duration`` and ``n_samples``: it continues from the checkpoint, with
+        the uninterrupted run's sample times, and returns all of that run's samples.
+
         Parameters
         ----------
         progress : callable, optional
@@ -307,11 +331,22 @@ class VertexModel:
         if n_samples < 2:
             raise ValueError(f"n_samples = {n_samples!r} is not allowed: must be >= 2")
         state, stepper = self.state, self.stepper
-        start = state.time
-        times = start + duration * np.arange(n_samples) / (n_samples - 1)
-        sampler = Sampler(self.mesh, n_samples)
-        self._sample(sampler, 0.0)
-        next_sample = 1
+        plan = self._plan if self._plan is not None and self._plan.get("restored") else None
+        if plan is not None and (plan["duration"], plan["n_samples"]) != (duration, n_samples):
+            raise ValueError(
+                f"run({duration!r}, {n_samples!r}) is not allowed after restoring a checkpoint "
+                f"taken during run({plan['duration']!r}, {plan['n_samples']!r}): resume that run"
+            )
+        if plan is None:
+            start = state.time
+            times = start + duration * np.arange(n_samples) / (n_samples - 1)
+            sampler = Sampler(self.mesh, n_samples)
+            self._sample(sampler, 0.0)
+            plan = {"duration": duration, "n_samples": n_samples, "start": start, "restored": False}
+            plan.update(times=times, sampler=sampler, next_sample=1)
+            self._plan = plan
+        start, times, sampler = plan["start"], plan["times"], plan["sampler"]
+        next_sample = plan["next_sample"]
         while next_sample < n_samples:
             info = stepper.step(self.mesh, state.face_first, state.line_vertices)
             state.time += info.dt
@@ -330,8 +365,10 @@ class VertexModel:
                     break
                 self._sample(sampler, info.dt)
                 next_sample += 1
+                plan["next_sample"] = next_sample
                 if progress is not None:
                     progress(state.time - start, duration)
+        self._plan = None
         notes = self._notes()
         return VertexResult(
             sampler.table(), list(self.t1_events), list(self.line_events), notes, state

@@ -8,6 +8,7 @@ friction with k = 1 (an overdamped relaxation dynamics) and said so in the notes
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -34,6 +35,7 @@ from ..foam.network import FoamNetwork
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene
 from ..schema.core import FRICTION, T1, TENSION
+from .lb_shape import polygon_shape
 from .line_window import APPROACH_RADII, line_approach_time, line_gaps
 
 __all__ = ["run_vertex", "scene_units", "draw_mesh"]
@@ -72,6 +74,7 @@ def run_vertex(
     scene: Scene,
     network: FoamNetwork,
     progress: Callable[[float, float], None] | None = None,
+    checkpoints: Any = None,
 ) -> ModelRun:
     """Relax (when ``run.relax``) and run the vertex model on ``network`` as ``scene`` says.
 
@@ -82,6 +85,8 @@ def run_vertex(
         Lengths in sqrt(foam.bubble_area), the vertex model's length unit.
     progress : callable, optional
         ``progress(elapsed_s, duration_s)``.
+    checkpoints : compare.checkpoints.Checkpointer, optional
+        Restores a saved run before it starts and saves one after samples (times in s).
 
     Returns
     -------
@@ -149,6 +154,11 @@ def run_vertex(
     def report_progress(elapsed: float, total: float) -> None:
         if progress is not None:
             progress(elapsed * units.time, total * units.time)
+        if checkpoints is not None:
+            checkpoints.after_sample(model, elapsed * units.time)
+
+    if checkpoints is not None:
+        checkpoints.restore(model)
 
     result = model.run(duration, scene["run.samples"], report_progress)
     notes.extend(result.notes)
@@ -189,6 +199,11 @@ def run_vertex(
             ),
         }
     )
+    if mesh.large_bubble >= 0:
+        # The LB's final shape: a pinned LB is stretched across the flow (threshold_search).
+        elongation, angle = polygon_shape(bubble_polygons(model.mesh)[model.mesh.large_bubble])
+        extra["lb_elongation"] = elongation
+        extra["lb_across_flow"] = bool(abs(math.cos(angle)) < math.sqrt(0.5))
     window_end = None
     if model.invalid_time is not None:
         window_end = float(trajectory["time"].iloc[-1])
