@@ -105,9 +105,17 @@ class AccuracyStudy:
     units: dict[str, str] = field(default_factory=dict)
 
 
+def _invalid(summary: dict[str, Any]) -> bool:
+    """A run that is no evidence (broken network, flux not reached, ...: its verdict)."""
+    return summary.get("verdict") == "invalid"
+
+
 def _combine(values: list[float], stderrs: list[float]) -> tuple[float, float]:
     """Mean of the seeds and its standard error: the seeds' scatter std / sqrt(n), or the
-    runs' own errors combined when larger (two or three seeds estimate a scatter poorly)."""
+    runs' own errors combined when larger (two or three seeds estimate a scatter poorly).
+    No runs: NaN."""
+    if not values:
+        return math.nan, math.nan
     v = np.array(values, float)
     s = np.array([math.nan if x is None else x for x in stderrs], float)
     n = v.size
@@ -241,11 +249,16 @@ def accuracy_study(
     total_cpu = search_seconds + sum(_cpu(s) for s in summaries)
     for index, ladder in enumerate(ladders):
         groups = per_ladder[index]
+        invalid = sum(_invalid(g) for group in groups for g in group)
+        if invalid:
+            notes.append(
+                f"{ladder.knob.name}: {invalid} invalid run(s) left out (compare.api verdicts)"
+            )
         for name, (value_key, stderr_key) in OBSERVABLES.items():
             pairs = [
                 _combine(
-                    [g[value_key] for g in group],
-                    [g.get(stderr_key) if stderr_key else None for g in group],
+                    [g[value_key] for g in group if not _invalid(g)],
+                    [g.get(stderr_key) if stderr_key else None for g in group if not _invalid(g)],
                 )
                 for group in groups
             ]

@@ -111,6 +111,13 @@ def paired_stderr(runs: list[dict[str, Any]], reference: list[dict[str, Any]], n
     """
     if len(runs) != len(reference):
         return math.nan
+    # Pairs with an invalid run (its verdict) are left out, as the values leave them out.
+    kept = [
+        (a, b)
+        for a, b in zip(runs, reference, strict=True)
+        if a.get("verdict") != "invalid" and b.get("verdict") != "invalid"
+    ]
+    runs, reference = [a for a, _ in kept], [b for _, b in kept]
     scatter = math.nan
     if len(runs) >= PAIRED_SEEDS:
         d = np.array([a[name] - b[name] for a, b in zip(runs, reference, strict=True)], float)
