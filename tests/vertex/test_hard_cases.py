@@ -73,7 +73,9 @@ def test_refused_t1s_are_logged_once_until_the_topology_changes(monkeypatch):
         (LineTension(1.0), GasPressure(100.0)),
         PlateFriction(),
         TimeStepRule(),
-        T1Settings(0.05, 1.5),
+        # The paper's rule: it tries the held film at every step, which is what fills a log
+        # (the refractory default tries only shrinking films and refuses 21 times here).
+        T1Settings(0.05, 1.5, rule="paper"),
     )
     result = model.run(0.5, 11)
     expected, seen = [], set()
