@@ -462,7 +462,7 @@ def threshold_sentence(result, units: dict | None = None) -> str:
     )
     return (
         f"v_threshold = {result.v_threshold:.4g}{unit}, 95 % interval {lo:.4g} .. {hi:.4g} "
-        f"(+-{100 * result.relative_uncertainty:.2g} %), {width}, {runs}"
+        f"(+-{_percent(result.relative_uncertainty)} %), {width}, {runs}"
     )
 
 
@@ -629,3 +629,9 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def _percent(fraction: float) -> str:
+    """A relative uncertainty in per cent: 2 significant figures, never in e-notation."""
+    value = 100.0 * fraction
+    return f"{value:.0f}" if value >= 10 else f"{value:.2g}"

@@ -76,7 +76,7 @@ def thresholds_table(models: Mapping[str, Any]) -> Table:
         low, high = threshold.bracket
         if threshold.measured:
             value = number(threshold.v_threshold, 4)
-            half = f"± {100.0 * threshold.relative_uncertainty:.2g} %"
+            half = f"± {_percent(threshold.relative_uncertainty)} %"
         else:
             value = f"not measured: {threshold.reason}"
             half = "n/a"
@@ -323,3 +323,9 @@ def size_agreement_sentence(models: Mapping[str, Any]) -> str:
     if spread > 0:
         text += f"; difference {abs(vertex.exponent - potts.exponent) / spread:.1f} σ"
     return text + "."
+
+
+def _percent(fraction: float) -> str:
+    """A relative uncertainty in per cent: 2 significant figures, never in e-notation."""
+    value = 100.0 * fraction
+    return f"{value:.0f}" if value >= 10 else f"{value:.2g}"
