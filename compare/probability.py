@@ -98,6 +98,32 @@ class ProbitFit:
     levels: list[dict[str, Any]] = field(default_factory=list)
     reason: str = ""
 
+    @classmethod
+    def unmeasured(
+        cls,
+        reason: str,
+        n_runs: int = 0,
+        n_migrating: int = 0,
+        levels: list[dict[str, Any]] | None = None,
+        dof: int = 0,
+    ) -> ProbitFit:
+        """No fit: every number NaN, and the reason."""
+        nan = math.nan
+        return cls(
+            nan,
+            (nan, nan),
+            nan,
+            nan,
+            nan,
+            dof,
+            nan,
+            True,
+            n_runs,
+            n_migrating,
+            levels or [],
+            reason,
+        )
+
     @property
     def measured(self) -> bool:
         """A threshold with a bounded interval from runs the probit does not reject."""
@@ -282,16 +308,8 @@ def fit_migration_probability(
     }
     if hits.sum() == 0 or hits.sum() == runs.sum():
         which = "no run migrated" if hits.sum() == 0 else "every run migrated"
-        return ProbitFit(
-            math.nan,
-            (math.nan, math.nan),
-            math.nan,
-            math.nan,
-            math.nan,
-            p_value=math.nan,
-            separated=True,
-            reason=f"{which} (v0 from {unique[0]:.4g} to {unique[-1]:.4g}): no transition seen",
-            **common,
+        return ProbitFit.unmeasured(
+            f"{which} (v0 from {unique[0]:.4g} to {unique[-1]:.4g}): no transition seen", **common
         )
     grid = _Grid(log_v)
     fine = grid.refined(log_v, runs, hits)

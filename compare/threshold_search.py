@@ -330,20 +330,7 @@ def measure_threshold(
 
 def _fit(runs: list[RunEvidence], bootstrap: int, seed: int) -> ProbitFit:
     if not runs:
-        return ProbitFit(
-            math.nan,
-            (math.nan, math.nan),
-            math.nan,
-            math.nan,
-            math.nan,
-            0,
-            math.nan,
-            True,
-            0,
-            0,
-            [],
-            "no valid run: every run was invalid (see each run's reason)",
-        )
+        return ProbitFit.unmeasured("no valid run: every run was invalid (see each run's reason)")
     return fit_migration_probability(
         [r.v0 for r in runs], [r.migrating for r in runs], bootstrap=bootstrap, seed=seed
     )
