@@ -300,7 +300,11 @@ MIN_SIZE_SPAN_FOR_EXPONENT = 3.0
 
 
 def size_scan(
-    scene: Scene, model: str, area_ratios: list[float], options: SweepOptions
+    scene: Scene,
+    model: str,
+    area_ratios: list[float],
+    options: SweepOptions,
+    known: dict[float, MeasuredThreshold] | None = None,
 ) -> tuple[pd.DataFrame, PowerLawFit | None, str]:
     """Threshold for several LB sizes, and the fitted exponent of v_th against D/d.
 
@@ -315,11 +319,16 @@ def size_scan(
         spanning at least ``MIN_SIZE_SPAN_FOR_EXPONENT`` in D/d.
     reason : str
         Why there is no exponent (empty when there is one).
+
+    ``known`` maps area ratios to thresholds already measured on this scene (the comparison's
+    own LB), which are reused rather than searched again.
     """
     rows = []
+    known = known or {}
     for ratio in area_ratios:
         sized = scene.with_overrides([f"large_bubble.area_ratio={float(ratio)!r}"])
-        result = model_threshold(sized, model, options)
+        reused = float(ratio) in known
+        result = known[float(ratio)] if reused else model_threshold(sized, model, options)
         rows.append(
             {
                 "area_ratio": ratio,
@@ -331,6 +340,7 @@ def size_scan(
                 "runs": len(result.runs),
                 "cpu_seconds": _seconds(result.runs),
                 "note": result.reason,
+                "reused": reused,
             }
         )
     table = pd.DataFrame(rows)
@@ -514,7 +524,10 @@ def compare_model(scene: Scene, model: str, options: SweepOptions) -> ModelCompa
         )
         fit_approx = fit_exact = None
         fit_notes["anal_approx"] = "no run migrated: no velocity curve"
-    sizes, size_fit, size_note = size_scan(scene, model, scene["compare.area_ratios"], options)
+    own = {float(scene["large_bubble.area_ratio"]): threshold}
+    sizes, size_fit, size_note = size_scan(
+        scene, model, scene["compare.area_ratios"], options, known=own
+    )
     # The figures of one run show migration: take the middle one of the migrating curve points
     # (pinned LB states above threshold exist, see docs/physics-findings.md).
     migrating = curve.loc[curve["migrating"].astype(bool), "v0"].tolist() or velocities
@@ -522,11 +535,12 @@ def compare_model(scene: Scene, model: str, options: SweepOptions) -> ModelCompa
         migrating = [max(run.v0 for run in threshold.runs)]
     example_v0 = migrating[len(migrating) // 2]
     example = api.run(_at_velocity(scene, example_v0), model)
-    runs = len(threshold.runs) + len(curve) + int(sizes["runs"].sum()) + 1
+    scanned = sizes[~sizes["reused"].astype(bool)]  # the own LB's threshold is counted once
+    runs = len(threshold.runs) + len(curve) + int(scanned["runs"].sum()) + 1
     seconds = (
         _seconds(threshold.runs)
         + float(pd.to_numeric(curve["wall_seconds"]).fillna(0.0).sum())
-        + float(sizes["cpu_seconds"].sum())
+        + float(scanned["cpu_seconds"].sum())
         + float(example.summary["wall_seconds"])
     )
     return ModelComparison(

@@ -132,3 +132,24 @@ def test_classify_reruns_only_what_the_seed_changes(model, overrides, runs_per_v
     assert len(evidence) == 2 and len(options.specs) == 2 * runs_per_v0
     seeds = {spec.scene["foam.seed"] for spec in options.specs}
     assert len(seeds) == runs_per_v0
+
+
+def test_size_scan_reuses_the_threshold_already_measured_for_the_scenes_own_lb(monkeypatch):
+    """The comparison measures its own LB's threshold first; the size scan takes it as it is
+    (no run repeated: a fresh machine has no cache to absorb them) and marks the row reused."""
+    calls = []
+
+    def counting(scene, model, velocities, options):
+        calls.append(scene["large_bubble.area_ratio"])
+        return _synthetic(scene, model, velocities, options)
+
+    monkeypatch.setattr(experiments, "classify_each", counting)
+    scene = _sized_scene()
+    own = experiments.model_threshold(
+        scene.with_overrides(["large_bubble.area_ratio=12.0"]), "vertex", SweepOptions(workers=1)
+    )
+    calls.clear()
+    table, _, _ = size_scan(scene, "vertex", [6.0, 12.0], SweepOptions(workers=1), {12.0: own})
+    assert set(calls) == {6.0}
+    assert table["reused"].tolist() == [False, True]
+    assert table.loc[1, "v_threshold"] == own.v_threshold
