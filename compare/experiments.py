@@ -445,6 +445,11 @@ class Comparison:
 MIN_POINTS_FOR_LAW_FIT = 4
 
 
+ON_A_POINT = 0.25
+"""A fitted v_th closer than this fraction of the points' spacing to a point, with an error
+smaller than the same, is refused (:func:`_fit`)."""
+
+
 def _fit(curve: pd.DataFrame, ratio: float, exact: bool) -> tuple[VelocityLawFit | None, str]:
     """Fit one velocity law to the migrating points, or say why not."""
     above = curve[curve["migrating"] & (curve["lb_relative_velocity"] > 0)]
@@ -462,11 +467,12 @@ def _fit(curve: pd.DataFrame, ratio: float, exact: bool) -> tuple[VelocityLawFit
     v0 = np.sort(above["v0"].to_numpy(float))
     spacing = float(np.min(np.diff(v0))) if v0.size > 1 else math.inf
     on_a_point = float(np.min(np.abs(v0 - fit.v_threshold)))
-    if on_a_point <= 2.0 * fit.v_threshold_stderr and fit.v_threshold_stderr < 0.25 * spacing:
-        # The law's v_th sits on a data point (within 2 of its errors) with an error far
-        # smaller than the points' spacing: the law's singular onset pins it there (a point just
-        # above v_th carries an infinite slope), so the error is not a measurement (issue 9,
-        # item 5: v_th = 0.04548 +- 0.00003 fitted to points from 0.04549).
+    if max(on_a_point, fit.v_threshold_stderr) < ON_A_POINT * spacing:
+        # The law's v_th sits on a data point (within a quarter of the points' spacing) with an
+        # error far smaller than that spacing: the law's singular onset pins it there (a point
+        # just above v_th carries an infinite slope), so the error is not a measurement (issue 9,
+        # item 5: v_th = 0.04548 +- 0.00003 fitted to points from 0.04549). "Within 2 errors"
+        # alone missed the same case with errors of 5e-6.
         return None, (
             f"the fitted v_th = {fit.v_threshold:.4g} lands on the point v0 = "
             f"{v0[int(np.argmin(np.abs(v0 - fit.v_threshold)))]:.4g} with an error "

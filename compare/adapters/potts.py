@@ -26,6 +26,7 @@ the outlet the measurement window ends (``window_end``, a note).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -41,6 +42,7 @@ from ..foam.network import FoamNetwork
 from ..foam.raster import rasterise
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene, SceneError
+from .lb_shape import pixel_shape
 
 __all__ = ["run_potts", "draw_labels"]
 
@@ -249,6 +251,11 @@ def run_potts(
         large_bubble_label=large_bubble,
     )
     state = model.state
+    if large_bubble is not None and model.invalid_time is None:
+        # The LB's final shape: a pinned LB is stretched across the flow (threshold_search).
+        elongation, angle = pixel_shape(state.labels == large_bubble)
+        extra["lb_elongation"] = elongation
+        extra["lb_across_flow"] = bool(abs(math.cos(angle)) < math.sqrt(0.5))
     return ModelRun(
         model="potts",
         trajectory=trajectory,

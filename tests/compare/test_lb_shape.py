@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from compare.adapters.lb_shape import polygon_shape
+from compare.adapters.lb_shape import pixel_shape, polygon_shape
 
 
 @pytest.mark.parametrize("angle", [0.0, 0.4, math.pi / 2, 2.5])
@@ -28,3 +28,27 @@ def test_an_ellipse_has_its_axis_ratio_and_direction(angle):
 def test_a_square_is_round():
     elongation, _ = polygon_shape(np.array([[0, 0], [2, 0], [2, 2], [0, 2]], dtype=float))
     assert elongation == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("shift", [(0, 0), (37, 5), (70, 60)])
+def test_a_pixel_ellipse_across_the_periodic_edges(shift):
+    """A rasterised ellipse of semi-axes 30 and 10 pixels, stretched across the flow (along y),
+    rolled so that it wraps across both periodic edges: the same moments wherever it sits
+    (to round-off), an axes ratio of 3 within the rasterisation error (2 %), the long axis at
+    90 degrees."""
+    ny, nx = 100, 120
+    y, x = np.mgrid[0:ny, 0:nx]
+    mask = ((x - 60 + 0.5) / 10.0) ** 2 + ((y - 50 + 0.5) / 30.0) ** 2 <= 1.0
+    unwrapped = pixel_shape(mask)
+    elongation, direction = pixel_shape(np.roll(mask, shift, axis=(0, 1)))
+    assert elongation == pytest.approx(unwrapped[0], rel=1e-12)
+    assert elongation == pytest.approx(3.0, rel=0.02)
+    assert direction == pytest.approx(math.pi / 2, abs=1e-6)
+
+
+def test_one_pixel_is_round_and_an_empty_mask_is_refused():
+    mask = np.zeros((10, 10), dtype=bool)
+    with pytest.raises(ValueError, match="no pixel"):
+        pixel_shape(mask)
+    mask[0, 9] = True
+    assert pixel_shape(mask)[0] == pytest.approx(1.0)
