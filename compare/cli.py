@@ -70,6 +70,14 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument(
         "--quick", action="store_true", help="a coarse version (fewer, shorter runs)"
     )
+    compare.add_argument(
+        "--accuracy",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="add the output of an earlier `foam accuracy` to the report (repeatable)",
+    )
     add_sweep_arguments(compare)
     threshold = commands.add_parser(
         "threshold", help="measure one model's threshold: p(v0) = 1/2 with its 95 % interval"
@@ -399,16 +407,21 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .experiments import compare_models
     from .outputs import atomic_directory
     from .report import write_report
-    from .scene import load_scene
+    from .report.accuracy_section import AccuracyInputError, load_accuracy
+    from .scene import SceneError, load_scene
 
     scene = load_scene(args.scene, _overrides(args))
     if args.quick:
         scene = scene.with_overrides(quick_overrides(scene))
+    try:
+        accuracy = [load_accuracy(path) for path in args.accuracy]
+    except AccuracyInputError as error:
+        raise SceneError(str(error)) from None
     name = Path(args.scene).stem
     out = args.out or Path("results") / f"compare-{name}"
     with atomic_directory(out, force=args.force) as work:
         comparison = compare_models(scene, _sweep_options(args))
-        write_report(comparison, work)
+        write_report(comparison, work, accuracy)
     for model, result in comparison.models.items():
         print(
             f"{model}: {threshold_sentence(result.threshold, result.units)}, {result.n_runs} runs"

@@ -12,7 +12,7 @@ failed, a size scan of one LB) print "not available: <reason>" where they would 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 from .. import theory
 from ..outputs import write_json
 from . import html
+from .accuracy_section import AccuracyInput, accuracy_section
 from .figures import (
     Drawn,
     Unavailable,
@@ -192,7 +193,9 @@ def _write_data(comparison: Comparison, out_dir: Path) -> list[str]:
     return written
 
 
-def write_report(comparison: Comparison, out_dir: Path) -> Path:
+def write_report(
+    comparison: Comparison, out_dir: Path, accuracy: Sequence[AccuracyInput] = ()
+) -> Path:
     """Write ``index.html``, ``results-<model>.csv`` and ``threshold-<model>.json``.
 
     Parameters
@@ -203,6 +206,9 @@ def write_report(comparison: Comparison, out_dir: Path) -> Path:
     out_dir : Path
         An existing folder (the caller makes the write atomic, see
         :func:`compare.outputs.atomic_directory`).
+    accuracy : sequence of AccuracyInput
+        Earlier ``foam accuracy`` outputs to show in a section "What accuracy costs"
+        (:mod:`compare.report.accuracy_section`); none by default.
 
     Returns
     -------
@@ -274,6 +280,7 @@ def write_report(comparison: Comparison, out_dir: Path) -> Path:
             lambda: cost_table(models, comparison.wall_seconds),
         ),
     ]
+    body += accuracy_section(list(accuracy), comparison.scene.content_hash())
     body.append(html.paragraph("Files beside this page: " + ", ".join(written + ["index.html"])))
     index = out_dir / "index.html"
     page = html.page("foamflow comparison: vertex and Potts models", body)

@@ -15,6 +15,7 @@ import struct
 import warnings
 from dataclasses import replace
 from html.parser import HTMLParser
+from pathlib import Path
 from types import SimpleNamespace
 
 import matplotlib.image
@@ -31,6 +32,7 @@ from compare.fitting import (
     reduced_relative_velocity,
 )
 from compare.report import FIGURE_IDS, TABLE_IDS, write_report
+from compare.report.accuracy_section import AccuracyInputError, load_accuracy
 from compare.report.series import lb_velocity, moving_average, relative_trajectory
 from compare.report.tables import agreement
 from compare.result import empty_t1_table
@@ -491,3 +493,43 @@ def test_relative_trajectory_removes_the_flow():
     path = relative_trajectory(table, v0=0.5, length_scale=0.2)
     np.testing.assert_allclose(path["x"], 0.1 * time / 0.2, atol=1e-12)
     np.testing.assert_allclose(path["y"], time / 0.2, atol=1e-12)
+
+
+ACCURACY_DIR = Path(__file__).resolve().parents[2] / "docs" / "accuracy" / "vertex-quick"
+
+
+def test_accuracy_section_shows_the_committed_ladders(comparison, tmp_path):
+    """`foam compare --accuracy DIR`: the section's table holds, per knob, the cheapest settings
+    of the committed `foam accuracy quick --model vertex` output (docs/accuracy/vertex-quick),
+    "not reached" where it found none, every knob figure, and the warning that the ladders were
+    measured on another scene than the one compared."""
+    accuracy = load_accuracy(ACCURACY_DIR)
+    summary = json.loads((ACCURACY_DIR / "accuracy.json").read_text())
+    page = _parse(write_report(comparison, tmp_path, [accuracy]))
+    rows = page.tables["tab-accuracy-vertex"]
+    assert len(rows) == len(summary["ladders"])
+    for row, ladder in zip(rows, summary["ladders"], strict=True):
+        assert row[0] == ladder["knob"]
+        setting = ladder["cheapest"]["0.1"]
+        assert row[5].startswith("not reached" if setting is None else f"{setting:g}")
+    for knob in {ladder["knob"] for ladder in summary["ladders"]}:
+        assert f"fig-accuracy-vertex-{knob}" in page.figures
+    assert "measured on another scene" in "".join(page.text)
+
+
+def test_accuracy_input_must_be_a_foam_accuracy_output(tmp_path):
+    with pytest.raises(AccuracyInputError, match="no accuracy.json"):
+        load_accuracy(tmp_path)
+    (tmp_path / "accuracy.json").write_text('{"model": "vertex"}')
+    with pytest.raises(AccuracyInputError, match="lacks ladders, scene_hash"):
+        load_accuracy(tmp_path)
+
+
+def test_compare_refuses_a_bad_accuracy_folder_before_running(tmp_path, capsys):
+    from compare.cli import main
+
+    out = tmp_path / "report"
+    status = main(["compare", "quick", "--accuracy", str(tmp_path / "none"), "--out", str(out)])
+    assert status == 2
+    assert "--accuracy" in capsys.readouterr().err
+    assert not out.exists() and list(tmp_path.iterdir()) == []
