@@ -47,6 +47,7 @@ from .forces import ForceTerm
 from .friction import PlateFriction
 from .geometry import Workspace
 from .mesh import Mesh
+from .step_guard import StepGuard
 from .t1_rule import NewEdges
 
 __all__ = [
@@ -163,11 +164,18 @@ class T1Settings:
 
 @dataclass
 class StepInfo:
-    """What one step did: dt [reduced time], v_max [U], and the T1 records (applied or refused)."""
+    """What one step did: dt [reduced time], v_max [U], and the T1 records (applied or refused).
+
+    ``halvings`` is how often dt was halved before the step was kept (0 without a guard);
+    ``failure`` (a :class:`vertex.step_guard.StepFailure`) is set when even the floor failed and
+    the mesh was left as it was before the step.
+    """
 
     dt: float
     v_max: float
     t1_records: list[Any] = field(default_factory=list)
+    halvings: int = 0
+    failure: Any = None
 
 
 def repair_after_t1(mesh: Mesh, face_first: np.ndarray, record: Any) -> None:
@@ -243,6 +251,9 @@ class Stepper:
         None: edge lengths are never scanned.
     flow_velocity : float or None
         v0 [U] of the line L; None: no line is driven.
+    guard : StepGuard or None
+        Checks each step before it is kept and retries it with dt halved
+        (:mod:`vertex.step_guard`); None: every step is kept unchecked.
     """
 
     def __init__(
@@ -253,6 +264,7 @@ class Stepper:
         rule: TimeStepRule,
         t1: T1Settings | None = None,
         flow_velocity: float | None = None,
+        guard: StepGuard | None = None,
     ) -> None:
         self.terms = tuple(terms)
         self.friction = friction
@@ -262,6 +274,8 @@ class Stepper:
         self.work = Workspace.for_mesh(mesh)
         # The refractory rule's memory of new edges (None: the paper's rule keeps none).
         self.new_edges = NewEdges() if t1 is not None and t1.rule == "refractory" else None
+        self.guard = guard
+        self._saved = _Saved()
 
     def evaluate(self, mesh: Mesh, face_first: np.ndarray) -> None:
         """Steps (b) and (c): geometry, forces and stiffness of the listed terms, velocities."""
@@ -285,12 +299,60 @@ class Stepper:
     def step(
         self, mesh: Mesh, face_first: np.ndarray, line_vertices: np.ndarray = EMPTY
     ) -> StepInfo:
-        """Advance ``mesh`` by one step in place (the line L held in ``line_vertices``)."""
+        """Advance ``mesh`` by one step in place (the line L held in ``line_vertices``).
+
+        With a :class:`vertex.step_guard.StepGuard` (``self.guard``), a step that would leave a
+        non-positive area or crossing films is undone and retried with dt halved, up to the
+        guard's floor; if even the floor fails the mesh is left as it was before the step and
+        ``info.failure`` says why (the caller stops the run).
+        """
         self.evaluate(mesh, face_first)
         work = self.work
         if self.flow_velocity is not None:
             kernels.drive_line(line_vertices, self.flow_velocity, work.velocity, work.mobility)
         dt, v_max = self.rule.choose(work)
+        if self.guard is None:
+            return self._try_step(mesh, face_first, line_vertices, dt, v_max)
+        return self._guarded_step(mesh, face_first, line_vertices, dt, v_max)
+
+    def _guarded_step(
+        self,
+        mesh: Mesh,
+        face_first: np.ndarray,
+        line_vertices: np.ndarray,
+        dt: float,
+        v_max: float,
+    ) -> StepInfo:
+        """:meth:`_try_step` under the guard: reject, restore and halve dt until it is accepted."""
+        guard, work = self.guard, self.work
+        saved = self._saved
+        saved.take(mesh, work.velocity)
+        for attempt in range(guard.halvings + 1):
+            info = self._try_step(mesh, face_first, line_vertices, dt, v_max)
+            info.halvings = attempt
+            if info.failure is None:
+                return info
+            guard.rejected += 1
+            failure = info.failure
+            saved.put_back(mesh, face_first, work.velocity)
+            dt *= 0.5
+        info = StepInfo(dt * 2.0, v_max, halvings=guard.halvings, failure=failure)
+        return info
+
+    def _try_step(
+        self,
+        mesh: Mesh,
+        face_first: np.ndarray,
+        line_vertices: np.ndarray,
+        dt: float,
+        v_max: float,
+    ) -> StepInfo:
+        """Steps (d) or (d') with this dt, from the evaluated state in ``self.work``.
+
+        Under a guard the result is checked before it stands: ``info.failure`` is set (and the
+        caller restores the state) when it broke an invariant.
+        """
+        work, guard = self.work, self.guard
         info = StepInfo(dt, v_max)
         if self.t1 is not None:
             count = kernels.short_edges(
@@ -317,12 +379,18 @@ class Stepper:
                     self.t1.refractory_time,
                 )
             if found.size:
+                if guard is not None:
+                    self._saved.take_topology(mesh, face_first)
                 info.t1_records = perform_t1s(mesh, face_first, found, predicted, self.t1)
                 done = [r.edge for r in info.t1_records if not getattr(r, "refused", False)]
                 if done:
                     # (d): the T1 replaces the move of the free vertices; L still moves (a).
                     if self.flow_velocity is not None and line_vertices.size:
                         mesh.positions[line_vertices, 0] += self.flow_velocity * dt
+                    if guard is not None:
+                        info.failure = guard.inspect(mesh)  # new topology: always in full
+                        if info.failure is not None:
+                            return info
                     if self.new_edges is not None:
                         self.new_edges.protect(done)
                         self.new_edges.clock += dt
@@ -332,10 +400,53 @@ class Stepper:
                 # towards zero length and inversion; the rest of the foam moves on.
                 for record in info.t1_records:
                     work.velocity[mesh.edge_vertices[record.edge]] = 0.0
+        checked = guard is not None and not guard.vouches(
+            mesh, face_first, work.edge_vectors, work.velocity, dt
+        )
         kernels.move(mesh.positions, work.velocity, dt)
+        if checked:
+            info.failure = guard.inspect(mesh)
+            if info.failure is not None:
+                return info
         if self.new_edges is not None:
             self.new_edges.clock += dt
         return info
+
+
+class _Saved:
+    """What a rejected step puts back: positions and the velocities before the T1 rule touched
+    them (into buffers kept between steps) and, only if a T1 is tried, the connectivity (T1s are
+    rare next to steps). The refractory memory needs nothing: its release is idempotent at a
+    fixed state, and it is only advanced when a step is kept."""
+
+    _TOPOLOGY = ("edge_vertices", "edge_shift", "half_edge_next", "half_edge_face")
+
+    def __init__(self) -> None:
+        self.positions = np.empty((0, 2))
+        self.velocity = np.empty((0, 2))
+        self.topology: tuple[np.ndarray, ...] | None = None
+
+    def take(self, mesh: Mesh, velocity: np.ndarray) -> None:
+        if self.positions.shape != mesh.positions.shape:
+            self.positions = np.empty_like(mesh.positions)
+            self.velocity = np.empty_like(velocity)
+        np.copyto(self.positions, mesh.positions)
+        np.copyto(self.velocity, velocity)
+        self.topology = None
+
+    def take_topology(self, mesh: Mesh, face_first: np.ndarray) -> None:
+        arrays = [getattr(mesh, name) for name in self._TOPOLOGY]
+        self.topology = tuple(a.copy() for a in (*arrays, mesh.vertex_half_edges, face_first))
+
+    def put_back(self, mesh: Mesh, face_first: np.ndarray, velocity: np.ndarray) -> None:
+        np.copyto(mesh.positions, self.positions)
+        np.copyto(velocity, self.velocity)
+        if self.topology is not None:
+            targets = [getattr(mesh, name) for name in self._TOPOLOGY]
+            for target, array in zip(
+                (*targets, mesh.vertex_half_edges, face_first), self.topology, strict=True
+            ):
+                np.copyto(target, array)
 
 
 @dataclass

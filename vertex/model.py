@@ -27,6 +27,7 @@ from .geometry import face_first_half_edges
 from .integrate import EMPTY, Stepper, T1Settings, TimeStepRule
 from .measure import Sampler
 from .mesh import Mesh
+from .step_guard import DEFAULT_HALVINGS, StepGuard
 
 __all__ = ["VertexState", "VertexResult", "VertexModel"]
 
@@ -44,7 +45,8 @@ class VertexState:
     line_vertices : ndarray of int64
         The driven line L (empty without flow).
     time : float
-        [reduced time]. steps, t1_total, t1_lb, t1_refused, line_rewalks: counters.
+        [reduced time]. steps, t1_total, t1_lb, t1_refused, line_rewalks: counters;
+        rejected_steps: tries of a step undone by the step guard (each halving counts one).
     dt_min, dt_max, dt_sum : float
         Time-step statistics [reduced time].
     """
@@ -58,6 +60,7 @@ class VertexState:
     t1_lb: int = 0
     t1_refused: int = 0
     line_rewalks: int = 0
+    rejected_steps: int = 0
     dt_min: float = np.inf
     dt_max: float = 0.0
     dt_sum: float = 0.0
@@ -107,6 +110,10 @@ class VertexModel:
         v0 [U]; None: no line L is built.
     line_position : float or None
         x of L [sqrt(A)]; default half a box from the LB centroid (or mid-box without LB).
+    step_halvings : int or None
+        A step that would leave a non-positive area or crossing films is retried with dt halved
+        up to this many times before the run stops (:mod:`vertex.step_guard`); None: steps are
+        not checked (the network is then checked only at the samples).
     """
 
     def __init__(
@@ -118,18 +125,21 @@ class VertexModel:
         t1: T1Settings | None = None,
         flow_velocity: float | None = None,
         line_position: float | None = None,
+        step_halvings: int | None = DEFAULT_HALVINGS,
     ) -> None:
         if flow_velocity is not None and not np.isfinite(flow_velocity):
             raise ValueError(f"flow_velocity = {flow_velocity!r} is not allowed: must be finite")
         mesh = mesh.copy()
         self.terms = tuple(terms)
         self.has_pressure = any(isinstance(t, GasPressure) for t in self.terms)
-        self.stepper = Stepper(mesh, self.terms, friction, rule, t1, flow_velocity)
+        guard = None if step_halvings is None else StepGuard(step_halvings)
+        self.stepper = Stepper(mesh, self.terms, friction, rule, t1, flow_velocity, guard)
         self.state = VertexState(mesh, face_first_half_edges(mesh))
         self.t1_events: list[dict[str, Any]] = []
         self._refusals_logged: set[int] = set()
         self.invalid_time: float | None = None  # reduced time the network broke, if it did
         self.invalid_reason = ""
+        self.step_failure: dict[str, Any] | None = None  # the step the guard could not save
         self.line_events: list[dict[str, Any]] = []
         # The run in progress (sample times, sampler, next sample): a checkpoint taken during
         # a run (from its progress callback) carries it, so the resumed run samples as the
@@ -153,6 +163,7 @@ class VertexModel:
         "t1_lb",
         "t1_refused",
         "line_rewalks",
+        "rejected_steps",
         "dt_min",
         "dt_max",
         "dt_sum",
@@ -177,6 +188,7 @@ class VertexModel:
         data["refusals_logged"] = sorted(self._refusals_logged)
         data["invalid_time"] = self.invalid_time
         data["invalid_reason"] = self.invalid_reason
+        data["step_failure"] = copy.deepcopy(self.step_failure)
         new_edges = self.stepper.new_edges
         if new_edges is not None:  # the refractory T1 rule's memory
             data["new_edges"] = new_edges.edges.copy()
@@ -215,12 +227,14 @@ class VertexModel:
         state.face_first = np.array(data["face_first"], dtype=np.int64)
         state.line_vertices = np.array(data["line_vertices"], dtype=np.int64)
         for name in self._STATE_SCALARS:
-            setattr(state, name, type(getattr(state, name))(data[name]))
+            # .get: checkpoints written before a counter existed resume with it at zero
+            setattr(state, name, type(getattr(state, name))(data.get(name, 0)))
         self.t1_events = [dict(event) for event in data["t1_events"]]
         self.line_events = [dict(event) for event in data["line_events"]]
         self._refusals_logged = set(int(e) for e in data["refusals_logged"])
         self.invalid_time = data["invalid_time"]
         self.invalid_reason = str(data["invalid_reason"])
+        self.step_failure = copy.deepcopy(data.get("step_failure"))
         new_edges = self.stepper.new_edges
         if new_edges is not None:
             new_edges.edges = np.array(data.get("new_edges", []), dtype=np.int64)
@@ -349,6 +363,11 @@ class VertexModel:
         next_sample = plan["next_sample"]
         while next_sample < n_samples:
             info = stepper.step(self.mesh, state.face_first, state.line_vertices)
+            state.rejected_steps += info.halvings + (info.failure is not None)
+            if info.failure is not None:
+                # Even dt / 2^k broke the network: it was left as before the step; stop here.
+                self._stop_at_failed_step(info)
+                break
             state.time += info.dt
             state.steps += 1
             state.dt_min = min(state.dt_min, info.dt)
@@ -373,6 +392,24 @@ class VertexModel:
         return VertexResult(
             sampler.table(), list(self.t1_events), list(self.line_events), notes, state
         )
+
+    def _stop_at_failed_step(self, info: Any) -> None:
+        failure, state = info.failure, self.state
+        self.invalid_time = state.time
+        self.invalid_reason = (
+            f"step {state.steps + 1} broke the invariant '{failure.invariant}' even at the "
+            f"floor dt = {info.dt:.3g} (dt / 2^{info.halvings}): {failure.message}; the "
+            "network was left as it was before that step"
+        )
+        self.step_failure = {
+            "step": state.steps + 1,
+            "time": state.time,
+            "invariant": failure.invariant,
+            "films": list(failure.films),
+            "bubbles": list(failure.bubbles),
+            "dt_floor": info.dt,
+            "halvings": info.halvings,
+        }
 
     def _broken_network(self) -> str:
         """Why the network is no longer a valid foam (crossing films, ...), or ''."""
@@ -423,6 +460,11 @@ class VertexModel:
             notes.append("no effects.t1: topology fixed, edge lengths never scanned")
         if state.t1_refused:
             notes.append(f"{state.t1_refused} T1s refused (a bubble would keep < 3 sides)")
+        if state.rejected_steps:
+            notes.append(
+                f"{state.rejected_steps} step tries rejected by the step guard (a bubble's area "
+                "would not stay positive or films would cross) and retried with dt halved"
+            )
         if self.invalid_time is not None:
             notes.append(
                 f"the network became invalid at t = {self.invalid_time:.6g} (reduced): "

@@ -147,7 +147,15 @@ def run_vertex(
     has_flow = scene.has("effects.flow")
     v0_si = scene["effects.flow.velocity"] if has_flow else 0.0
     v0 = v0_si / units.velocity
-    model = VertexModel(mesh, tuple(terms), friction, rule, t1, v0 if has_flow else None)
+    model = VertexModel(
+        mesh,
+        tuple(terms),
+        friction,
+        rule,
+        t1,
+        v0 if has_flow else None,
+        step_halvings=scene["vertex.step_halvings"],
+    )
     line_start = line_mean_x(model.mesh, model.state.line_vertices) if has_flow else None
     duration = _duration_seconds(scene, units) / units.time
 
@@ -185,6 +193,23 @@ def run_vertex(
                 "max": state.dt_max * units.time,
             },
             "t1_refused": state.t1_refused,
+            "rejected_steps": state.rejected_steps,
+            "step_guard": None
+            if model.stepper.guard is None
+            else {
+                "halvings": model.stepper.guard.halvings,
+                "full_checks": model.stepper.guard.full_checks,
+                "clearance_measures": model.stepper.guard.measures,
+            },
+            "step_failure": (
+                None
+                if model.step_failure is None
+                else {
+                    **model.step_failure,
+                    "time": model.step_failure["time"] * units.time,
+                    "dt_floor": model.step_failure["dt_floor"] * units.time,
+                }
+            ),
             "t1_flip_backs": flip_backs,
             "t1_net": int(net_t1s(t1_table).sum()),
             "t1_most_flips_of_one_edge": most_flips_of_one_edge(t1_table["edge"].to_numpy()),

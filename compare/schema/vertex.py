@@ -45,4 +45,14 @@ VERTEX = {
         doc="upper bound of the time step (bounds it when the foam is at rest)",
         role="accuracy",
     ),
+    "step_halvings": Key(
+        "int",
+        6,
+        low=0,
+        high=20,
+        doc="a step that would leave a non-positive bubble area or crossing films is retried "
+        "with dt halved up to this many times (floor dt / 2^k) before the run stops; 0: stop "
+        "at the first such step (it is never kept)",
+        role="accuracy",
+    ),
 }
