@@ -277,6 +277,19 @@ class Stepper:
         self.guard = guard
         self._saved = _Saved()
 
+    def resize(self, mesh: Mesh, edge_map: np.ndarray | None = None) -> None:
+        """After a T2 changed the sizes: new workspace, the refractory memory renumbered by
+        ``edge_map`` (old edge id -> new, -1 removed), the guard's clearance measured again."""
+        self.work = Workspace.for_mesh(mesh)
+        self._saved = _Saved()
+        if self.guard is not None:
+            self.guard.forget()
+        if self.new_edges is not None and edge_map is not None and self.new_edges.edges.size:
+            renamed = edge_map[self.new_edges.edges]
+            alive = renamed >= 0
+            self.new_edges.edges = renamed[alive]
+            self.new_edges.born = self.new_edges.born[alive]
+
     def evaluate(self, mesh: Mesh, face_first: np.ndarray) -> None:
         """Steps (b) and (c): geometry, forces and stiffness of the listed terms, velocities."""
         work = self.work

@@ -58,6 +58,13 @@ class Sampler:
             small[mesh.large_bubble] = False
         self.small = small
 
+    def drop_bubbles(self, keep: np.ndarray) -> None:
+        """Forget the bubbles a T2 removed; ``keep`` (F_old,) bool, the order of the rest kept."""
+        self.unwrapped = self.unwrapped[keep]
+        self.last_raw = self.last_raw[keep]
+        self.raw = self.raw[keep]
+        self.small = self.small[keep]
+
     def centroids(self, mesh: Mesh, face_first: np.ndarray, work: Workspace) -> np.ndarray:
         """Current unwrapped centroids, shape (F, 2) (updates the tracking)."""
         kernels.centroids(

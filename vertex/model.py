@@ -46,7 +46,10 @@ class VertexState:
         The driven line L (empty without flow).
     time : float
         [reduced time]. steps, t1_total, t1_lb, t1_refused, line_rewalks: counters;
-        rejected_steps: tries of a step undone by the step guard (each halving counts one).
+        rejected_steps: tries of a step undone by the step guard (each halving counts one);
+        t2_total, t2_refused: T2s done and refused (``effects.t2``).
+    t2_area_lost, t2_target_area_lost : float
+        Summed area and reference area of the bubbles removed by T2s [sqrt(A)^2].
     dt_min, dt_max, dt_sum : float
         Time-step statistics [reduced time].
     """
@@ -61,6 +64,10 @@ class VertexState:
     t1_refused: int = 0
     line_rewalks: int = 0
     rejected_steps: int = 0
+    t2_total: int = 0
+    t2_refused: int = 0
+    t2_area_lost: float = 0.0
+    t2_target_area_lost: float = 0.0
     dt_min: float = np.inf
     dt_max: float = 0.0
     dt_sum: float = 0.0
@@ -114,6 +121,9 @@ class VertexModel:
         A step that would leave a non-positive area or crossing films is retried with dt halved
         up to this many times before the run stops (:mod:`vertex.step_guard`); None: steps are
         not checked (the network is then checked only at the samples).
+    t2_max_area : float or None
+        ``effects.t2``: a bubble of at most three sides whose area falls below this
+        [sqrt(A)^2] is removed (:mod:`vertex.t2`); None: never (nothing is scanned).
     """
 
     def __init__(
@@ -126,6 +136,7 @@ class VertexModel:
         flow_velocity: float | None = None,
         line_position: float | None = None,
         step_halvings: int | None = DEFAULT_HALVINGS,
+        t2_max_area: float | None = None,
     ) -> None:
         if flow_velocity is not None and not np.isfinite(flow_velocity):
             raise ValueError(f"flow_velocity = {flow_velocity!r} is not allowed: must be finite")
@@ -140,6 +151,11 @@ class VertexModel:
         self.invalid_time: float | None = None  # reduced time the network broke, if it did
         self.invalid_reason = ""
         self.step_failure: dict[str, Any] | None = None  # the step the guard could not save
+        if t2_max_area is not None and not t2_max_area > 0:
+            raise ValueError(f"t2_max_area = {t2_max_area!r} is not allowed: must be > 0")
+        self.t2_max_area = t2_max_area
+        self.t2_events: list[dict[str, Any]] = []
+        self._t2_refused: set[int] = set()  # refused since the last topology change
         self.line_events: list[dict[str, Any]] = []
         # The run in progress (sample times, sampler, next sample): a checkpoint taken during
         # a run (from its progress callback) carries it, so the resumed run samples as the
@@ -164,6 +180,10 @@ class VertexModel:
         "t1_refused",
         "line_rewalks",
         "rejected_steps",
+        "t2_total",
+        "t2_refused",
+        "t2_area_lost",
+        "t2_target_area_lost",
         "dt_min",
         "dt_max",
         "dt_sum",
@@ -185,6 +205,8 @@ class VertexModel:
         data.update({name: getattr(state, name) for name in self._STATE_SCALARS})
         data["t1_events"] = [dict(event) for event in self.t1_events]
         data["line_events"] = [dict(event) for event in self.line_events]
+        data["t2_events"] = [dict(event) for event in self.t2_events]
+        data["t2_refused_bubbles"] = sorted(self._t2_refused)
         data["refusals_logged"] = sorted(self._refusals_logged)
         data["invalid_time"] = self.invalid_time
         data["invalid_reason"] = self.invalid_reason
@@ -213,15 +235,22 @@ class VertexModel:
             When the checkpoint's network has other sizes than this model's.
         """
         mesh, state = self.mesh, self.state
+        resized = False
         for name in self._MESH_ARRAYS:
             if data[name].shape != getattr(mesh, name).shape:
-                raise ValueError(
-                    f"checkpoint {name} has shape {data[name].shape}, this model "
-                    f"{getattr(mesh, name).shape}: restore into a model of the same scene"
-                )
-            # In place: the stepper's workspace was sized for these arrays.
-            np.copyto(getattr(mesh, name), data[name])
-        np.copyto(mesh.target_area, data["target_area"])
+                if self.t2_max_area is None:
+                    raise ValueError(
+                        f"checkpoint {name} has shape {data[name].shape}, this model "
+                        f"{getattr(mesh, name).shape}: restore into a model of the same scene"
+                    )
+                resized = True  # T2s removed bubbles before the checkpoint
+        for name in (*self._MESH_ARRAYS, "target_area"):
+            if resized:
+                setattr(mesh, name, np.array(data[name]))
+            else:  # in place: the stepper's workspace was sized for these arrays
+                np.copyto(getattr(mesh, name), data[name])
+        if resized:
+            self.stepper.resize(mesh)
         mesh.large_bubble = int(data["large_bubble"])
         mesh.rebuild_incidence()
         state.face_first = np.array(data["face_first"], dtype=np.int64)
@@ -231,6 +260,8 @@ class VertexModel:
             setattr(state, name, type(getattr(state, name))(data.get(name, 0)))
         self.t1_events = [dict(event) for event in data["t1_events"]]
         self.line_events = [dict(event) for event in data["line_events"]]
+        self.t2_events = [dict(event) for event in data.get("t2_events", [])]
+        self._t2_refused = set(int(b) for b in data.get("t2_refused_bubbles", []))
         self._refusals_logged = set(int(e) for e in data["refusals_logged"])
         self.invalid_time = data["invalid_time"]
         self.invalid_reason = str(data["invalid_reason"])
@@ -375,6 +406,10 @@ class VertexModel:
             state.dt_sum += info.dt
             if info.t1_records:
                 self._record_t1s(info.t1_records)
+                if any(not getattr(r, "refused", False) for r in info.t1_records):
+                    self._t2_refused.clear()
+            if self.t2_max_area is not None:
+                self._t2(sampler)
             if state.time >= times[next_sample]:
                 problem = self._broken_network()
                 if problem:
@@ -392,6 +427,46 @@ class VertexModel:
         return VertexResult(
             sampler.table(), list(self.t1_events), list(self.line_events), notes, state
         )
+
+    def _t2(self, sampler: Sampler) -> None:
+        """``effects.t2``: remove one squeezed three-sided bubble, renumbering what refers to
+        vertices, edges and bubbles (the areas are those of the step's start: one step late)."""
+        from .t2 import apply_t2, t2_candidates
+
+        state, mesh = self.state, self.mesh
+        work = self.stepper.work
+        found = t2_candidates(mesh, work.areas, self.t2_max_area)
+        found = [int(b) for b in found[np.argsort(work.areas[found])] if b not in self._t2_refused]
+        if not found:
+            return
+        record = apply_t2(mesh, found[0])
+        event = {
+            "time": state.time,
+            "bubble": record.bubble,
+            "area": record.area,
+            "target_area": record.target_area,
+            "refused": record.refused,
+            "reason": record.reason,
+        }
+        if record.refused:
+            state.t2_refused += 1
+            self._t2_refused.add(record.bubble)
+            self.t2_events.append(event)
+            return
+        self.t2_events.append(event)
+        self._t2_refused.clear()
+        self._refusals_logged.clear()
+        state.t2_total += 1
+        state.t2_area_lost += record.area
+        state.t2_target_area_lost += record.target_area
+        state.face_first = face_first_half_edges(mesh)
+        self.stepper.resize(mesh, record.edge_map)
+        sampler.drop_bubbles(record.bubble_map >= 0)
+        if state.line_vertices.size:
+            line = record.vertex_map[state.line_vertices]
+            state.line_vertices = line[line >= 0]
+            if line.size != state.line_vertices.size or record.merged in line:
+                self._rewalk(line_mean_x(mesh, state.line_vertices), "t2")
 
     def _stop_at_failed_step(self, info: Any) -> None:
         failure, state = info.failure, self.state
@@ -464,6 +539,12 @@ class VertexModel:
             notes.append(
                 f"{state.rejected_steps} step tries rejected by the step guard (a bubble's area "
                 "would not stay positive or films would cross) and retried with dt halved"
+            )
+        if self.t2_max_area is not None:
+            notes.append(
+                f"effects.t2: {state.t2_total} three-sided bubbles squeezed below "
+                f"{self.t2_max_area:g} A removed (area lost {state.t2_area_lost:.3g} A, reference "
+                f"area {state.t2_target_area_lost:.3g} A); {state.t2_refused} refused"
             )
         if self.invalid_time is not None:
             notes.append(

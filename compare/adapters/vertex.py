@@ -155,6 +155,7 @@ def run_vertex(
         t1,
         v0 if has_flow else None,
         step_halvings=scene["vertex.step_halvings"],
+        t2_max_area=scene["effects.t2.max_area"] if scene.has("effects.t2") else None,
     )
     line_start = line_mean_x(model.mesh, model.state.line_vertices) if has_flow else None
     duration = _duration_seconds(scene, units) / units.time
@@ -194,6 +195,14 @@ def run_vertex(
             },
             "t1_refused": state.t1_refused,
             "rejected_steps": state.rejected_steps,
+            "t2_events": state.t2_total if scene.has("effects.t2") else None,
+            "t2_refused": state.t2_refused if scene.has("effects.t2") else None,
+            "t2_area_lost": (
+                state.t2_area_lost * units.length**2 if scene.has("effects.t2") else None
+            ),
+            "t2_target_area_lost": (
+                state.t2_target_area_lost * units.length**2 if scene.has("effects.t2") else None
+            ),
             "step_guard": None
             if model.stepper.guard is None
             else {

@@ -187,6 +187,20 @@ T1 = {
     ),
 }
 
+T2 = {
+    "max_area": Key(
+        "float",
+        0.01,
+        low=0.0,
+        low_open=True,
+        high=0.5,
+        units="bubble_area",
+        doc="a bubble of at most three sides squeezed below this area disappears (T2: its "
+        "corners merge into one vertex; its gas is lost and counted in the summary)",
+        role="physics",
+    ),
+}
+
 RUN = {
     "duration": Key(
         "float",
@@ -228,6 +242,7 @@ CORE_SECTIONS = {
     "effects.friction": FRICTION,
     "effects.flow": FLOW,
     "effects.t1": T1,
+    "effects.t2": T2,
     "run": RUN,
 }
 OPTIONAL_SECTIONS = {
@@ -237,6 +252,7 @@ OPTIONAL_SECTIONS = {
     "effects.friction",
     "effects.flow",
     "effects.t1",
+    "effects.t2",
 }
 
 COMPARE = {

@@ -16,6 +16,7 @@ SECTION_DOCS: dict[str, str] = {
     "effects.friction": "plate friction of the films, force ~ v^exponent (vertex only)",
     "effects.flow": "the imposed flow at v0: the driven line L (vertex); a steered force (Potts)",
     "effects.t1": "neighbour swaps of films shorter than epsilon (vertex only)",
+    "effects.t2": "a squeezed three-sided bubble disappears (vertex only; not in the paper)",
     "run": "how long a run lasts, what it excludes as transient and how often it samples",
     "compare": "the multi-run studies: threshold search, velocity curve, LB size scan",
     "vertex": "numerical knobs of the vertex model (reduced units)",
@@ -39,5 +40,9 @@ WITHOUT: dict[str, str] = {
     "effects.t1": (
         "vertex: no neighbour swaps, so the foam cannot flow plastically and the LB stays "
         "pinned; Potts: no change (its neighbours change by themselves)"
+    ),
+    "effects.t2": (
+        "vertex: no bubble ever disappears (the paper's model); a three-sided bubble squeezed "
+        "towards zero area then ends the run when its films cross; Potts: no change"
     ),
 }
