@@ -16,6 +16,7 @@ one must say why. Cases marked ``slow`` run with ``pytest -m validate tests/hard
 
 from __future__ import annotations
 
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -105,6 +106,10 @@ def _marked(name: str):
 @pytest.mark.parametrize("name", [_marked(name) for name in sorted(CASES)])
 def test_hard_case_keeps_its_invariants_and_its_verdict_is_honest(name):
     case = CASES[name]
+    if case["expect"] == "refused":
+        with pytest.raises(ValueError, match=re.escape(case["message"])):
+            _run(case["model"], case["overrides"])
+        return
     run, stats, verdict, reason, probe = _run(case["model"], case["overrides"])
     assert probe.samples >= 10, "too few samples were checked"
     assert probe.problems == []
@@ -112,8 +117,16 @@ def test_hard_case_keeps_its_invariants_and_its_verdict_is_honest(name):
     assert np.isfinite(finite).all()
     if case["expect"] == "invalid":
         assert verdict == "invalid" and reason
+        assert case.get("reason", "") in reason
     else:
         assert verdict in ("plug", "migrating"), reason
+    if "box_crossings" in case:
+        # The unwrapped LB path: it travels the box widths asked, and no sample jumps by more
+        # than a tenth of a box (an unwrapping error would jump by a whole one).
+        box = float(run.state.mesh.box[0]) * run.length_scale
+        x = run.trajectory["lb_x"].to_numpy(float)
+        assert (x[-1] - x[0]) / box >= case["box_crossings"]
+        assert np.max(np.abs(np.diff(x))) < 0.1 * box
     if "safer" in case:
         _, safer, safer_verdict, _, _ = _run(case["model"], case["safer"])
         assert verdict == safer_verdict
