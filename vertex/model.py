@@ -211,6 +211,14 @@ class VertexModel:
         data["invalid_time"] = self.invalid_time
         data["invalid_reason"] = self.invalid_reason
         data["step_failure"] = copy.deepcopy(self.step_failure)
+        guard = self.stepper.guard
+        if guard is not None:  # its budget too, so the resumed run checks the same steps
+            data["step_guard"] = {
+                "budget": guard.budget,
+                "rejected": guard.rejected,
+                "full_checks": guard.full_checks,
+                "measures": guard.measures,
+            }
         new_edges = self.stepper.new_edges
         if new_edges is not None:  # the refractory T1 rule's memory
             data["new_edges"] = new_edges.edges.copy()
@@ -266,6 +274,13 @@ class VertexModel:
         self.invalid_time = data["invalid_time"]
         self.invalid_reason = str(data["invalid_reason"])
         self.step_failure = copy.deepcopy(data.get("step_failure"))
+        guard = self.stepper.guard
+        if guard is not None and data.get("step_guard") is not None:
+            saved = data["step_guard"]
+            guard.budget = float(saved["budget"])
+            guard.rejected = int(saved["rejected"])
+            guard.full_checks = int(saved["full_checks"])
+            guard.measures = int(saved["measures"])
         new_edges = self.stepper.new_edges
         if new_edges is not None:
             new_edges.edges = np.array(data.get("new_edges", []), dtype=np.int64)

@@ -98,10 +98,11 @@ def test_refused_t1s_are_logged_once_until_the_topology_changes(monkeypatch):
 def test_a_network_that_breaks_ends_the_run_at_its_last_valid_sample():
     """The squeezed triangle: the run never goes on silently broken.
 
-    Known limit, kept here on purpose: at this velocity (25 times the threshold) two films end
-    up crossing after about 5 flow lengths (measured: at 0.30 reduced time, films 168 and 209);
-    the run detects it at the next sample, stops there, ends the measurement window at the last
-    valid sample and says so in the notes.
+    Known limit, kept here on purpose: at this velocity (25 times the threshold) a corner of
+    hexagon 53 meets the LB's 2.37-long straight film 168 after about 5 flow lengths (not the
+    triangle: ``effects.t2`` changes nothing here). The step guard rejects that step and halves
+    dt six times; the floor still crosses, so the run stops at step 1499 (0.229 reduced time)
+    with the network as before that step, ends the window at the last valid sample and says so.
     """
     result = compare.run("default", "vertex", overrides=HARD_CASES["squeezed-triangle"])
     summary = result.summary

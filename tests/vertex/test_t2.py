@@ -119,3 +119,14 @@ def test_a_run_checkpointed_after_a_t2_resumes_bit_for_bit():
     for name, values in whole.samples.items():
         np.testing.assert_array_equal(values, again.samples[name], err_msg=name)
     np.testing.assert_array_equal(resumed.mesh.positions, whole.state.mesh.positions)
+
+
+def test_t2_costs_nothing_when_the_scene_does_not_list_it(monkeypatch):
+    """Without ``effects.t2`` the T2 scan is never called (the same run takes no T2 path)."""
+
+    def fail(*args, **kwargs):
+        raise AssertionError("the T2 scan ran although effects.t2 is absent")
+
+    monkeypatch.setattr(VertexModel, "_t2", fail)
+    result = _squeezed(None).run(0.05, 3)
+    assert result.state.t2_total == 0 and result.state.steps > 0
