@@ -47,7 +47,7 @@ from .forces import ForceTerm
 from .friction import PlateFriction
 from .geometry import Workspace
 from .mesh import Mesh
-from .step_guard import StepGuard
+from .step_guard import StepGuard, StepSnapshot
 from .t1_rule import NewEdges
 
 __all__ = [
@@ -275,13 +275,13 @@ class Stepper:
         # The refractory rule's memory of new edges (None: the paper's rule keeps none).
         self.new_edges = NewEdges() if t1 is not None and t1.rule == "refractory" else None
         self.guard = guard
-        self._saved = _Saved()
+        self._saved = StepSnapshot()
 
     def resize(self, mesh: Mesh, edge_map: np.ndarray | None = None) -> None:
         """After a T2 changed the sizes: new workspace, the refractory memory renumbered by
         ``edge_map`` (old edge id -> new, -1 removed), the guard's clearance measured again."""
         self.work = Workspace.for_mesh(mesh)
-        self._saved = _Saved()
+        self._saved = StepSnapshot()
         if self.guard is not None:
             self.guard.forget()
         if self.new_edges is not None and edge_map is not None and self.new_edges.edges.size:
@@ -424,42 +424,6 @@ class Stepper:
         if self.new_edges is not None:
             self.new_edges.clock += dt
         return info
-
-
-class _Saved:
-    """What a rejected step puts back: positions and the velocities before the T1 rule touched
-    them (into buffers kept between steps) and, only if a T1 is tried, the connectivity (T1s are
-    rare next to steps). The refractory memory needs nothing: its release is idempotent at a
-    fixed state, and it is only advanced when a step is kept."""
-
-    _TOPOLOGY = ("edge_vertices", "edge_shift", "half_edge_next", "half_edge_face")
-
-    def __init__(self) -> None:
-        self.positions = np.empty((0, 2))
-        self.velocity = np.empty((0, 2))
-        self.topology: tuple[np.ndarray, ...] | None = None
-
-    def take(self, mesh: Mesh, velocity: np.ndarray) -> None:
-        if self.positions.shape != mesh.positions.shape:
-            self.positions = np.empty_like(mesh.positions)
-            self.velocity = np.empty_like(velocity)
-        np.copyto(self.positions, mesh.positions)
-        np.copyto(self.velocity, velocity)
-        self.topology = None
-
-    def take_topology(self, mesh: Mesh, face_first: np.ndarray) -> None:
-        arrays = [getattr(mesh, name) for name in self._TOPOLOGY]
-        self.topology = tuple(a.copy() for a in (*arrays, mesh.vertex_half_edges, face_first))
-
-    def put_back(self, mesh: Mesh, face_first: np.ndarray, velocity: np.ndarray) -> None:
-        np.copyto(mesh.positions, self.positions)
-        np.copyto(velocity, self.velocity)
-        if self.topology is not None:
-            targets = [getattr(mesh, name) for name in self._TOPOLOGY]
-            for target, array in zip(
-                (*targets, mesh.vertex_half_edges, face_first), self.topology, strict=True
-            ):
-                np.copyto(target, array)
 
 
 @dataclass

@@ -44,6 +44,7 @@ from .topology_kernels import face_walk_kernel, first_crossing_kernel
 __all__ = [
     "StepFailure",
     "StepGuard",
+    "StepSnapshot",
     "clearance",
     "clearance_reference",
     "network_problem",
@@ -295,3 +296,42 @@ class StepGuard:
         self.full_checks += 1
         self.budget = 0.0
         return network_problem(mesh)
+
+
+class StepSnapshot:
+    """What a rejected step puts back: positions and the velocities before the T1 rule touched
+    them (into buffers kept between steps) and, only if a T1 is tried, the connectivity (T1s are
+    rare next to steps). The refractory memory needs nothing: its release is idempotent at a
+    fixed state, and it is only advanced when a step is kept."""
+
+    _TOPOLOGY = ("edge_vertices", "edge_shift", "half_edge_next", "half_edge_face")
+
+    def __init__(self) -> None:
+        self.positions = np.empty((0, 2))
+        self.velocity = np.empty((0, 2))
+        self.topology: tuple[np.ndarray, ...] | None = None
+
+    def take(self, mesh: Mesh, velocity: np.ndarray) -> None:
+        """Keep positions (V, 2) and velocities (V, 2) [U] of the evaluated state."""
+        if self.positions.shape != mesh.positions.shape:
+            self.positions = np.empty_like(mesh.positions)
+            self.velocity = np.empty_like(velocity)
+        np.copyto(self.positions, mesh.positions)
+        np.copyto(self.velocity, velocity)
+        self.topology = None
+
+    def take_topology(self, mesh: Mesh, face_first: np.ndarray) -> None:
+        """Keep the connectivity too: a T1 is about to be tried."""
+        arrays = [getattr(mesh, name) for name in self._TOPOLOGY]
+        self.topology = tuple(a.copy() for a in (*arrays, mesh.vertex_half_edges, face_first))
+
+    def put_back(self, mesh: Mesh, face_first: np.ndarray, velocity: np.ndarray) -> None:
+        """Undo the rejected try in place."""
+        np.copyto(mesh.positions, self.positions)
+        np.copyto(velocity, self.velocity)
+        if self.topology is not None:
+            targets = [getattr(mesh, name) for name in self._TOPOLOGY]
+            for target, array in zip(
+                (*targets, mesh.vertex_half_edges, face_first), self.topology, strict=True
+            ):
+                np.copyto(target, array)
