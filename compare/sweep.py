@@ -64,6 +64,7 @@ from typing import Any
 
 from tqdm.auto import tqdm
 
+from . import relaxed
 from .cache import CacheStatus, RunCache, json_ready
 from .scene import Scene, resolve
 
@@ -477,6 +478,26 @@ def run_many(
                 stacklevel=2,
             )
     todo = [spec for key, spec in unique.items() if key not in done]
+    # Runs of one foam share its relaxed state through a folder beside the run files
+    # (compare.relaxed); spawned workers inherit the variable.
+    with relaxed.folder_set(None if cache is None else cache.folder / "relaxed"):
+        failures = _compute(todo, runner, workers, scheduler, cache, stats, done, progress)
+    if failures and on_failure == "raise":
+        raise SweepError(failures, stats)
+    return SweepResults((copy.deepcopy(done[spec.key]) for spec in specs), stats)
+
+
+def _compute(
+    todo: list[RunSpec],
+    runner: Runner,
+    workers: int,
+    scheduler: Any,
+    cache: RunCache | None,
+    stats: SweepStats,
+    done: dict[str, dict[str, Any]],
+    progress: bool | None,
+) -> list[RunFailure]:
+    """Run ``todo`` on the chosen backend, filling ``done`` and ``stats``; the failures."""
     failures: list[RunFailure] = []
     if not todo:
         outcomes: Iterator[tuple[RunSpec, Outcome]] = iter(())
@@ -513,9 +534,7 @@ def run_many(
             v0 = spec.scene["effects.flow.velocity"] if spec.scene.has("effects.flow") else 0.0
             bar.set_postfix(cached=stats.cached, failed=stats.failed, v0=v0, refresh=False)
             bar.update(1)  # redraws with the postfix just set
-    if failures and on_failure == "raise":
-        raise SweepError(failures, stats)
-    return SweepResults((copy.deepcopy(done[spec.key]) for spec in specs), stats)
+    return failures
 
 
 def default_cache_dir() -> Path:

@@ -39,6 +39,7 @@ from potts.observables import pair_t1_events
 
 from ..foam.network import FoamNetwork
 from ..foam.raster import rasterise
+from ..relaxed import fingerprint, relaxed_state, source_hash
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene, SceneError
 
@@ -136,6 +137,32 @@ def _model(labels: np.ndarray, parameters: PottsParameters, rng: np.random.Gener
         ) from error
 
 
+def _annealed(
+    labels: np.ndarray, parameters: PottsParameters, rng: np.random.Generator, scene: Scene
+) -> tuple[np.ndarray, str]:
+    """The labels after ``potts.relax_mcs`` undriven MCS, and ``rng`` advanced as they leave it.
+
+    Computed once per set of inputs (:mod:`compare.relaxed`): the labels, the undriven
+    parameters (no v0 among them), the generator's state and the MCS. The flow model starts
+    from these labels and this generator state only, so a reused state gives the same run bit
+    for bit. Returns the labels and where they came from ("computed", "memory", "disk").
+    """
+    mcs = scene["potts.relax_mcs"]
+    key = fingerprint(
+        "potts.relax", labels, parameters, rng.bit_generator.state, mcs, source_hash("potts")
+    )
+
+    def compute() -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        relaxing = _model(labels, parameters, rng)
+        relaxing.run(mcs, sample_every=None)
+        info = {"rng_state": rng.bit_generator.state, "relax_mcs": mcs}
+        return {"labels": np.array(relaxing.state.labels)}, info
+
+    arrays, info, source = relaxed_state(key, compute)
+    rng.bit_generator.state = info["rng_state"]
+    return arrays["labels"], source
+
+
 def run_potts(
     scene: Scene,
     network: FoamNetwork,
@@ -202,9 +229,8 @@ def run_potts(
     rng = np.random.default_rng(scene["foam.seed"])
     extra: dict[str, Any] = {"lattice_shape": meta["shape"], "pixels_per_bubble": pixels}
     if scene["run.relax"] and scene["potts.relax_mcs"] > 0:
-        relaxing = _model(labels, _parameters(scene, target_area, large_bubble, False), rng)
-        relaxing.run(scene["potts.relax_mcs"], sample_every=None)
-        labels = relaxing.state.labels
+        undriven = _parameters(scene, target_area, large_bubble, False)
+        labels, extra["relax_reused"] = _annealed(labels, undriven, rng, scene)
         extra["relax_mcs"] = scene["potts.relax_mcs"]
     has_flow = scene.has("effects.flow")
     model = _model(labels, _parameters(scene, target_area, large_bubble, has_flow), rng)

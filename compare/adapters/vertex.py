@@ -32,6 +32,7 @@ from vertex.geometry import bubble_polygons, face_first_half_edges, half_edge_ve
 
 from ..analysis import net_t1s
 from ..foam.network import FoamNetwork
+from ..relaxed import fingerprint, relaxed_state, source_hash
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene
 from ..schema.core import FRICTION, T1, TENSION
@@ -125,25 +126,7 @@ def run_vertex(
     mesh = _mesh(network)
     extra: dict[str, Any] = {"units_si": units.as_dict(), "friction_exponent": friction.exponent}
     if scene["run.relax"] and terms:
-        report = relax(
-            mesh,
-            face_first_half_edges(mesh),
-            tuple(terms),
-            tolerance=scene["vertex.relax_tolerance"],
-            max_steps=scene["vertex.relax_max_steps"],
-            t1=t1,
-            friction=friction,
-            rule=rule,
-        )
-        extra["relax"] = {
-            "residual_force_gamma_h": report.residual,
-            "converged": report.converged,
-            "steps": report.steps,
-            "t1": sum(not r.refused for r in report.t1_records),
-            "method": report.method,
-        }
-        if not report.converged:
-            notes.append(f"relaxation stopped at max |F| = {report.residual:.3g} gamma h")
+        mesh = _relaxed_mesh(mesh, tuple(terms), t1, friction, rule, scene, extra, notes)
     has_flow = scene.has("effects.flow")
     v0_si = scene["effects.flow.velocity"] if has_flow else 0.0
     v0 = v0_si / units.velocity
@@ -229,6 +212,50 @@ def run_vertex(
         draw=lambda ax: draw_mesh(ax, final, units.length, reference_pressure),
         state=state,
     )
+
+
+_MESH_STATE = ("positions", "edge_vertices", "edge_shift", "half_edge_face", "half_edge_next")
+
+
+def _relaxed_mesh(mesh, terms, t1, friction, rule, scene, extra, notes) -> Mesh:
+    """The relaxed foam, computed once per set of inputs (:mod:`compare.relaxed`).
+
+    The relaxation's inputs are the network, the terms, the friction (of which it uses only the
+    coefficient and S floor), the step rule, the T1 settings and the two tolerances: not v0.
+    ``extra["relax"]["reused"]`` says where the state came from ("computed", "memory", "disk").
+    """
+    tolerance, max_steps = scene["vertex.relax_tolerance"], scene["vertex.relax_max_steps"]
+    key = fingerprint(
+        "vertex.relax", mesh, terms, t1, friction, rule, tolerance, max_steps, source_hash("vertex")
+    )
+
+    def compute() -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        report = relax(
+            mesh,
+            face_first_half_edges(mesh),
+            terms,
+            tolerance=tolerance,
+            max_steps=max_steps,
+            t1=t1,
+            friction=friction,
+            rule=rule,
+        )
+        info = {
+            "residual_force_gamma_h": float(report.residual),
+            "converged": bool(report.converged),
+            "steps": int(report.steps),
+            "t1": sum(not r.refused for r in report.t1_records),
+            "method": report.method,
+        }
+        return {name: getattr(mesh, name) for name in _MESH_STATE}, info
+
+    arrays, info, source = relaxed_state(key, compute)
+    extra["relax"] = {**info, "reused": source}
+    if not info["converged"]:
+        residual = info["residual_force_gamma_h"]
+        notes.append(f"relaxation stopped at max |F| = {residual:.3g} gamma h")
+    state = (arrays[name] for name in _MESH_STATE)
+    return Mesh(mesh.box, *state, mesh.target_area, mesh.large_bubble)
 
 
 def _t1_table(raw_events: list[dict[str, Any]], units: ReducedUnits) -> pd.DataFrame:
