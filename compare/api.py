@@ -411,6 +411,9 @@ def run(
         "model_duration": timed["run.duration"],
         "model_transient": timed["run.transient"],
         "model_time_per_duration_unit": time_per_unit,
+        # run.stop_when_settled (compare.settled): when and by which rule the run ended early.
+        "stopped_early_at": None,
+        "stopped_early_rule": None,
     }
     summary.update(model_run.summary_extra)
     summary["scene"] = scene.to_dict()

@@ -112,6 +112,7 @@ def _evidence(summary: dict[str, Any], v0: float | None = None) -> RunEvidence:
             "lb_elongation": summary.get("lb_elongation"),
             "lb_across_flow": summary.get("lb_across_flow"),
             "window_cut_short": summary.get("window_cut_short"),
+            "stopped_early_at": summary.get("stopped_early_at"),
             "wall_seconds": summary.get("wall_seconds"),
             "scene_hash": summary.get("scene_hash"),
         },
@@ -162,10 +163,22 @@ def classify(
 def classify_each(
     scene: Scene, model: str, velocities: list[float], options: SweepOptions
 ) -> list[RunEvidence]:
-    """One piece of evidence per entry of ``velocities`` (repeats are ensemble members)."""
+    """One piece of evidence per entry of ``velocities`` (repeats are ensemble members).
+
+    Each run stops once its verdict is settled as ``compare.early_stop`` says
+    (``run.stop_when_settled``, :mod:`compare.settled`): a threshold needs the verdicts only.
+    """
+    scene = _stopping(scene, scene["compare.early_stop"])
     specs = [RunSpec(s, model) for s in ensemble_scenes(scene, model, velocities)]
     summaries = options.run(specs, on_failure="report")
     return [_evidence(summary, v0) for summary, v0 in zip(summaries, velocities, strict=True)]
+
+
+def _stopping(scene: Scene, mode: str) -> Scene:
+    """``scene`` with ``run.stop_when_settled = mode`` (unchanged when it already is)."""
+    if scene["run.stop_when_settled"] == mode:
+        return scene
+    return scene.with_overrides([f"run.stop_when_settled={mode!r}"])
 
 
 def seed_changes_the_foam(scene: Scene) -> bool:
@@ -280,6 +293,8 @@ def velocity_curve(
         Columns ``v0``, ``lb_relative_velocity``, ``stderr``, ``migrating``, ``t1_lb_in_window``,
         in the model's own units.
     """
+    # The curve's points are LB velocities over the whole window: never a run stopped early.
+    scene = _stopping(scene, "off")
     evidence = classify(scene, model, velocities, options, scene["compare.seeds_per_velocity"])
     return pd.DataFrame(
         {
@@ -534,7 +549,7 @@ def compare_model(scene: Scene, model: str, options: SweepOptions) -> ModelCompa
     if not migrating:
         migrating = [max(run.v0 for run in threshold.runs)]
     example_v0 = migrating[len(migrating) // 2]
-    example = api.run(_at_velocity(scene, example_v0), model)
+    example = api.run(_stopping(_at_velocity(scene, example_v0), "off"), model)
     scanned = sizes[~sizes["reused"].astype(bool)]  # the own LB's threshold is counted once
     runs = len(threshold.runs) + len(curve) + int(scanned["runs"].sum()) + 1
     seconds = (

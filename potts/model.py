@@ -218,6 +218,7 @@ class PottsModel:
         # The run ends, and says why, when a bubble's unwrapped centroid becomes ambiguous.
         self.invalid_time: float | None = None
         self.invalid_reason = ""
+        self.stopped_at: float | None = None  # MCS a caller's stop rule ended the run
         self._tracked = np.ones(self.state.n_bubbles, dtype=np.bool_)
         if self.wall_label is not None:
             self._tracked[self.wall_label :] = False  # the wall and the medium span the box
@@ -329,6 +330,7 @@ class PottsModel:
         n_mcs: int,
         sample_every: int | None = 1,
         on_sample: Callable[[dict[str, Any]], None] | None = None,
+        stop: Callable[[], bool] | None = None,
     ) -> list[dict[str, Any]]:
         """Advance by ``n_mcs`` Monte Carlo steps.
 
@@ -340,6 +342,9 @@ class PottsModel:
             Measure every this many MCS; >= 1. None: no samples (the cheapest way to advance).
         on_sample : callable, optional
             Called with each sample dict (see :meth:`sample`).
+        stop : callable, optional
+            ``stop() -> bool`` after each sample: True ends the run there (``stopped_at``
+            [MCS]). The caller's rule decides (compare's settled-verdict rule).
 
         Returns
         -------
@@ -378,6 +383,9 @@ class PottsModel:
                 samples.append(sample)
                 if on_sample is not None:
                     on_sample(sample)
+                if stop is not None and stop():
+                    self.stopped_at = self.state.time
+                    break
         return samples
 
     def _stop_if_ambiguous(self) -> bool:

@@ -130,6 +130,7 @@ class VertexModel:
         self._refusals_logged: set[int] = set()
         self.invalid_time: float | None = None  # reduced time the network broke, if it did
         self.invalid_reason = ""
+        self.stopped_at: float | None = None  # reduced time a caller's stop rule ended the run
         self.line_events: list[dict[str, Any]] = []
         # The run in progress (sample times, sampler, next sample): a checkpoint taken during
         # a run (from its progress callback) carries it, so the resumed run samples as the
@@ -314,6 +315,7 @@ class VertexModel:
         duration: float,
         n_samples: int,
         progress: Callable[[float, float], None] | None = None,
+        stop: Callable[[float, Callable[[], VertexResult]], bool] | None = None,
     ) -> VertexResult:
         """Advance by ``duration`` [reduced time], sampling ``n_samples`` rows (both ends included).
 
@@ -325,6 +327,10 @@ class VertexModel:
         ----------
         progress : callable, optional
             ``progress(elapsed, duration)`` after each sample.
+        stop : callable, optional
+            ``stop(time, partial) -> bool`` after each sample (``partial()`` builds the result
+            so far): True ends the run there, at ``stopped_at`` [reduced time]. The caller's
+            rule decides (compare's settled-verdict rule); the model only obeys.
         """
         if not duration > 0:
             raise ValueError(f"duration = {duration!r} is not allowed: must be > 0")
@@ -368,10 +374,15 @@ class VertexModel:
                 plan["next_sample"] = next_sample
                 if progress is not None:
                     progress(state.time - start, duration)
+                if stop is not None and stop(state.time, lambda: self._result(sampler, [])):
+                    self.stopped_at = state.time
+                    break
         self._plan = None
-        notes = self._notes()
+        return self._result(sampler, self._notes())
+
+    def _result(self, sampler: Sampler, notes: list[str]) -> VertexResult:
         return VertexResult(
-            sampler.table(), list(self.t1_events), list(self.line_events), notes, state
+            sampler.table(), list(self.t1_events), list(self.line_events), notes, self.state
         )
 
     def _broken_network(self) -> str:

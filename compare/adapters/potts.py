@@ -26,6 +26,7 @@ the outlet the measurement window ends (``window_end``, a note).
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from typing import Any
 
@@ -42,6 +43,7 @@ from ..foam.raster import rasterise
 from ..relaxed import fingerprint, relaxed_state, source_hash
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene, SceneError
+from ..settled import SettleRule
 
 __all__ = ["run_potts", "draw_labels"]
 
@@ -250,47 +252,79 @@ def run_potts(
     resumed = checkpoints.restore(model) if checkpoints is not None else None
     if resumed:
         start_time, samples = resumed["start_time"], list(resumed["samples"])
-    # The samples so far fall every sample_every MCS: the rest of the run samples on that grid.
-    model.run(duration - (len(samples) - 1) * sample_every, sample_every, report)
-    events = _t1_table(model, start_time, scene["potts.flicker_time"])
-    trajectory = _trajectory(samples, start_time, model, events)
-    forces = trajectory["driving_force"].to_numpy()
-    window_end = None
-    if channel:
-        window_end = _channel_summary(model, samples, start_time, extra, notes)
-    extra["lattice_invalid_at"] = None
-    if model.invalid_time is not None:
-        # Never silently wrong: the run stopped at its last valid sample and says why.
-        extra["lattice_invalid_at"] = float(model.invalid_time - start_time)
-        last = float(samples[-1]["time"] - start_time)
-        window_end = last if window_end is None else min(window_end, last)
-        notes.append(
-            f"the run stopped at t = {extra['lattice_invalid_at']:.0f} MCS: {model.invalid_reason}"
+
+    def finish(samples: list[dict], notes: list[str], extra: dict, partial: bool) -> ModelRun:
+        """The ModelRun of ``samples`` (the finished run, or the run so far for the rule)."""
+        events = _t1_table(model, start_time, scene["potts.flicker_time"])
+        trajectory = _trajectory(samples, start_time, model, events)
+        forces = trajectory["driving_force"].to_numpy()
+        window_end = None
+        if channel:
+            window_end = _channel_summary(model, samples, start_time, extra, notes)
+        extra["lattice_invalid_at"] = None
+        if model.invalid_time is not None:
+            # Never silently wrong: the run stopped at its last valid sample and says why.
+            extra["lattice_invalid_at"] = float(model.invalid_time - start_time)
+            last = float(samples[-1]["time"] - start_time)
+            window_end = last if window_end is None else min(window_end, last)
+            notes.append(
+                f"the run stopped at t = {extra['lattice_invalid_at']:.0f} MCS: "
+                f"{model.invalid_reason}"
+            )
+        extra.update(
+            temperature=scene["potts.temperature"],
+            neighbour_order=scene["potts.neighbour_order"],
+            terms=[term.name for term in model.terms],
+            mean_driving_force=float(np.mean(forces)) if has_flow else 0.0,
+            large_bubble_label=large_bubble,
         )
-    extra.update(
-        temperature=scene["potts.temperature"],
-        neighbour_order=scene["potts.neighbour_order"],
-        terms=[term.name for term in model.terms],
-        mean_driving_force=float(np.mean(forces)) if has_flow else 0.0,
-        large_bubble_label=large_bubble,
-    )
-    state = model.state
-    return ModelRun(
-        model="potts",
-        trajectory=trajectory,
-        t1_events=events,
-        flow_velocity=scene["effects.flow.velocity"] if has_flow else 0.0,
-        units={"length": "pixel", "time": "MCS", "velocity": "pixel/MCS", "pressure": "J/pixel"},
-        length_scale=float(np.sqrt(pixels)),
-        steps=round(model.state.time - start_time),
-        window_end=window_end,
-        notes=notes,
-        summary_extra=extra,
-        draw=lambda ax: draw_labels(
-            ax, state.labels, large_bubble, model.wall_label, model.medium_label
-        ),
-        state=model.checkpoint(),
-    )
+        state = model.state
+        return ModelRun(
+            model="potts",
+            trajectory=trajectory,
+            t1_events=events,
+            flow_velocity=scene["effects.flow.velocity"] if has_flow else 0.0,
+            units={
+                "length": "pixel",
+                "time": "MCS",
+                "velocity": "pixel/MCS",
+                "pressure": "J/pixel",
+            },
+            length_scale=float(np.sqrt(pixels)),
+            steps=round(model.state.time - start_time),
+            window_end=window_end,
+            notes=notes,
+            summary_extra=extra,
+            draw=lambda ax: draw_labels(
+                ax, state.labels, large_bubble, model.wall_label, model.medium_label
+            ),
+            state=None if partial else model.checkpoint(),
+        )
+
+    rule = None
+    if has_flow and scene["run.stop_when_settled"] != "off":
+        rule = SettleRule(scene["run.stop_when_settled"], scene["run.transient"], duration)
+    settled_by = [""]
+
+    def stop() -> bool:
+        if rule is None or not rule.due(model.state.time - start_time):
+            return False
+        partial = finish(list(samples), list(notes), copy.deepcopy(extra), True)
+        settled_by[0] = rule.settled(partial)
+        return bool(settled_by[0])
+
+    # The samples so far fall every sample_every MCS: the rest of the run samples on that grid.
+    model.run(duration - (len(samples) - 1) * sample_every, sample_every, report, stop)
+    if model.stopped_at is not None:
+        when = float(model.stopped_at - start_time)
+        extra["stopped_early_at"] = when
+        extra["stopped_early_rule"] = f"{settled_by[0]}: {rule.describe(settled_by[0])}"
+        notes.append(
+            f"stopped early at t = {when:.0f} MCS (run.stop_when_settled = "
+            f"{scene['run.stop_when_settled']!r}): {extra['stopped_early_rule']}; the LB velocity "
+            "is over the shorter window"
+        )
+    return finish(samples, notes, extra, False)
 
 
 def _channel_summary(

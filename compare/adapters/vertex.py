@@ -8,6 +8,7 @@ friction with k = 1 (an overdamped relaxation dynamics) and said so in the notes
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable
 from typing import Any
@@ -36,6 +37,7 @@ from ..relaxed import fingerprint, relaxed_state, source_hash
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene
 from ..schema.core import FRICTION, T1, TENSION
+from ..settled import SettleRule
 from .lb_shape import polygon_shape
 from .line_window import APPROACH_RADII, line_approach_time, line_gaps
 
@@ -143,75 +145,102 @@ def run_vertex(
     if checkpoints is not None:
         checkpoints.restore(model)
 
-    result = model.run(duration, scene["run.samples"], report_progress)
-    notes.extend(result.notes)
-    state = result.state
-    trajectory = _trajectory_si(result.samples, units)
-    t1_table = _t1_table(result.t1_events, units)
-    flip_backs = int(t1_table["flip_back"].sum())
-    if flip_backs:
+    def finish(result, notes: list[str], extra: dict[str, Any]) -> ModelRun:
+        """The ModelRun of ``result`` (the finished run, or the run so far for the rule)."""
+        notes.extend(result.notes)
+        state = result.state
+        trajectory = _trajectory_si(result.samples, units)
+        t1_table = _t1_table(result.t1_events, units)
+        flip_backs = int(t1_table["flip_back"].sum())
+        if flip_backs:
+            notes.append(
+                f"{flip_backs} of {len(t1_table)} T1s undo the one before within "
+                f"{FLIP_BACK_WINDOW} reduced time units (rule = {t1.rule}); the migration verdict "
+                "counts net T1s"
+            )
+        dt_mean = state.dt_sum / max(state.steps, 1)
+        extra.update(
+            {
+                "capillary_number": units.capillary_number(v0_si),
+                "v0_reduced": v0,
+                "gas_modulus": terms[-1].gas_modulus if scene.has("effects.pressure") else None,
+                "dt_reduced": {"min": state.dt_min, "mean": dt_mean, "max": state.dt_max},
+                "dt_seconds": {
+                    "min": state.dt_min * units.time,
+                    "mean": dt_mean * units.time,
+                    "max": state.dt_max * units.time,
+                },
+                "t1_refused": state.t1_refused,
+                "t1_flip_backs": flip_backs,
+                "t1_net": int(net_t1s(t1_table).sum()),
+                "t1_most_flips_of_one_edge": most_flips_of_one_edge(t1_table["edge"].to_numpy()),
+                "t1_flip_back_window_s": FLIP_BACK_WINDOW * units.time,
+                "t1_rule": t1.rule if t1 is not None else None,
+                "line_events": [
+                    {"time": e["time"] * units.time, "reason": e["reason"]}
+                    for e in result.line_events
+                ],
+                "large_bubble_reaches_line": (
+                    "L re-walked on the far side of the box, run continues"
+                ),
+                "network_invalid_at": (
+                    None if model.invalid_time is None else model.invalid_time * units.time
+                ),
+            }
+        )
+        if mesh.large_bubble >= 0:
+            # The LB's final shape: a pinned LB is stretched across the flow (threshold_search).
+            elongation, angle = polygon_shape(bubble_polygons(model.mesh)[model.mesh.large_bubble])
+            extra["lb_elongation"] = elongation
+            extra["lb_across_flow"] = bool(abs(math.cos(angle)) < math.sqrt(0.5))
+        window_end = None
+        if model.invalid_time is not None:
+            window_end = float(trajectory["time"].iloc[-1])
+        if line_start is not None and scene.has("large_bubble"):
+            window_end = _end_before_line(
+                scene, model, result, trajectory, units, line_start, v0_si, window_end, notes, extra
+            )
+        final = model.mesh
+        reference_pressure = (
+            scene["effects.pressure.reference_pressure"] if scene.has("effects.pressure") else 1.0
+        )
+        return ModelRun(
+            model="vertex",
+            trajectory=trajectory,
+            t1_events=t1_table,
+            flow_velocity=v0_si,
+            units={"length": "m", "time": "s", "velocity": "m/s", "pressure": "Pa"},
+            length_scale=units.length,
+            steps=state.steps,
+            window_end=window_end,
+            notes=notes,
+            summary_extra=extra,
+            draw=lambda ax: draw_mesh(ax, final, units.length, reference_pressure),
+            state=state,
+        )
+
+    rule = _settle_rule(scene, units)
+    stop = None
+    if rule is not None:
+
+        def stop(time: float, partial) -> bool:
+            if not rule.due(time * units.time):
+                return False
+            settled_by[0] = rule.settled(finish(partial(), list(notes), copy.deepcopy(extra)))
+            return bool(settled_by[0])
+
+    settled_by = [""]
+    result = model.run(duration, scene["run.samples"], report_progress, stop)
+    if model.stopped_at is not None:
+        when = model.stopped_at * units.time
+        extra["stopped_early_at"] = when
+        extra["stopped_early_rule"] = f"{settled_by[0]}: {rule.describe(settled_by[0])}"
         notes.append(
-            f"{flip_backs} of {len(t1_table)} T1s undo the one before within "
-            f"{FLIP_BACK_WINDOW} reduced time units (rule = {t1.rule}); the migration verdict "
-            "counts net T1s"
+            f"stopped early at t = {when:.4g} s (run.stop_when_settled = "
+            f"{scene['run.stop_when_settled']!r}): {extra['stopped_early_rule']}; the LB velocity "
+            "is over the shorter window"
         )
-    dt_mean = state.dt_sum / max(state.steps, 1)
-    extra.update(
-        {
-            "capillary_number": units.capillary_number(v0_si),
-            "v0_reduced": v0,
-            "gas_modulus": terms[-1].gas_modulus if scene.has("effects.pressure") else None,
-            "dt_reduced": {"min": state.dt_min, "mean": dt_mean, "max": state.dt_max},
-            "dt_seconds": {
-                "min": state.dt_min * units.time,
-                "mean": dt_mean * units.time,
-                "max": state.dt_max * units.time,
-            },
-            "t1_refused": state.t1_refused,
-            "t1_flip_backs": flip_backs,
-            "t1_net": int(net_t1s(t1_table).sum()),
-            "t1_most_flips_of_one_edge": most_flips_of_one_edge(t1_table["edge"].to_numpy()),
-            "t1_flip_back_window_s": FLIP_BACK_WINDOW * units.time,
-            "t1_rule": t1.rule if t1 is not None else None,
-            "line_events": [
-                {"time": e["time"] * units.time, "reason": e["reason"]} for e in result.line_events
-            ],
-            "large_bubble_reaches_line": "L re-walked on the far side of the box, run continues",
-            "network_invalid_at": (
-                None if model.invalid_time is None else model.invalid_time * units.time
-            ),
-        }
-    )
-    if mesh.large_bubble >= 0:
-        # The LB's final shape: a pinned LB is stretched across the flow (threshold_search).
-        elongation, angle = polygon_shape(bubble_polygons(model.mesh)[model.mesh.large_bubble])
-        extra["lb_elongation"] = elongation
-        extra["lb_across_flow"] = bool(abs(math.cos(angle)) < math.sqrt(0.5))
-    window_end = None
-    if model.invalid_time is not None:
-        window_end = float(trajectory["time"].iloc[-1])
-    if line_start is not None and scene.has("large_bubble"):
-        window_end = _end_before_line(
-            scene, model, result, trajectory, units, line_start, v0_si, window_end, notes, extra
-        )
-    final = model.mesh
-    reference_pressure = (
-        scene["effects.pressure.reference_pressure"] if scene.has("effects.pressure") else 1.0
-    )
-    return ModelRun(
-        model="vertex",
-        trajectory=trajectory,
-        t1_events=t1_table,
-        flow_velocity=v0_si,
-        units={"length": "m", "time": "s", "velocity": "m/s", "pressure": "Pa"},
-        length_scale=units.length,
-        steps=state.steps,
-        window_end=window_end,
-        notes=notes,
-        summary_extra=extra,
-        draw=lambda ax: draw_mesh(ax, final, units.length, reference_pressure),
-        state=state,
-    )
+    return finish(result, notes, extra)
 
 
 _MESH_STATE = ("positions", "edge_vertices", "edge_shift", "half_edge_face", "half_edge_next")
@@ -256,6 +285,14 @@ def _relaxed_mesh(mesh, terms, t1, friction, rule, scene, extra, notes) -> Mesh:
         notes.append(f"relaxation stopped at max |F| = {residual:.3g} gamma h")
     state = (arrays[name] for name in _MESH_STATE)
     return Mesh(mesh.box, *state, mesh.target_area, mesh.large_bubble)
+
+
+def _settle_rule(scene: Scene, units: ReducedUnits) -> SettleRule | None:
+    """The settled-verdict rule of ``run.stop_when_settled`` (None when "off"), times in s."""
+    mode = scene["run.stop_when_settled"]
+    if mode == "off" or not scene.has("effects.flow"):
+        return None
+    return SettleRule(mode, scene["run.transient"], _duration_seconds(scene, units))
 
 
 def _t1_table(raw_events: list[dict[str, Any]], units: ReducedUnits) -> pd.DataFrame:

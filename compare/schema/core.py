@@ -217,6 +217,18 @@ RUN = {
         "int", 400, low=10, high=1_000_000, doc="trajectory rows over the run", role="statistics"
     ),
     "relax": Key("bool", True, doc="relax to equilibrium before the flow starts", role="accuracy"),
+    "stop_when_settled": Key(
+        "str",
+        "off",
+        choices=("off", "migrating", "both"),
+        doc="end the run once its plug/migrating verdict is settled (compare.settled): "
+        "migrating, when the LB gained 2x the displacement and net T1s migration needs, or its "
+        "vertex window already ended before the line L (exact); both, also plug when the LB "
+        "cannot reach 0.5 d by the window's end at its velocity + 2 stderr (measured error "
+        "rate: docs/physics-findings.md). The summary gives stopped_early_at; LB velocities "
+        "are then over the shorter window",
+        role="speed",
+    ),
 }
 
 # section name -> keys. Sections under "effects." are optional: absent means not simulated.
@@ -260,6 +272,14 @@ COMPARE = {
         [0.003, 0.03],
         units="pixel/MCS",
         doc="first two v0 of the Potts search when compare.first_bracket = 'scene'",
+        role="speed",
+    ),
+    "early_stop": Key(
+        "str",
+        "migrating",
+        choices=("off", "migrating", "both"),
+        doc="run.stop_when_settled for the runs of a threshold search (the velocity curve and "
+        "the example run always run their full window)",
         role="speed",
     ),
     "relative_precision": Key(

@@ -1,0 +1,95 @@
+"""Runs whose verdict is settled stop early: the stopped run is the full run's prefix, says so,
+and keeps the full run's verdict; velocity curves never stop early."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+
+from compare import api
+from compare.analysis import MIGRATION_DISPLACEMENT, MIGRATION_T1S, measure_window
+from compare.experiments import SweepOptions, classify_each, velocity_curve
+from compare.scene import load_scene
+from compare.settled import MARGIN, SettleRule, prefix
+
+# The quick vertex foam well above its threshold (~0.05 m/s): the LB migrates within the window.
+FAST = ["effects.flow.velocity=0.15"]
+
+
+def _replayed_stop(result, mode: str) -> tuple[float, str] | None:
+    """Where the rule stops when replayed on the full run's prefixes (sample by sample)."""
+    summary, model_run = result.summary, result.model_run
+    rule = SettleRule(mode, summary["model_transient"], summary["model_duration"])
+    for t in model_run.trajectory["time"].to_numpy(float):
+        if rule.due(t):
+            settled = rule.settled(prefix(model_run, t))
+            if settled:
+                return float(t), settled
+    return None
+
+
+@pytest.mark.parametrize("model, overrides", [("vertex", FAST), ("potts", ["foam.seed=2"])])
+def test_stopped_run_is_the_prefix_of_the_full_run(model, overrides):
+    """Online and replayed rules stop at the same sample; the stopped trajectory equals the full
+    run's up to there bit for bit (same seed, same state), with the full run's verdict."""
+    velocity = ["effects.flow.velocity=0.15"] if model == "potts" else []
+    full = api.run("quick", model, [*overrides, *velocity])
+    replay = _replayed_stop(full, "migrating")
+    if model == "potts" and replay is None:
+        pytest.skip("this Potts run never settles as migrating (see test below for vertex)")
+    assert replay is not None, "a run at 3x threshold should settle as migrating"
+    stopped = api.run("quick", model, [*overrides, *velocity, "run.stop_when_settled='migrating'"])
+    when = stopped.summary["stopped_early_at"]
+    assert when is not None and stopped.summary["stopped_early_rule"].startswith(replay[1])
+    # Potts T1s are confirmed potts.flicker_time after they happen, so online may stop later.
+    slack = 0.0 if model == "vertex" else full.summary["scene"]["potts"]["flicker_time"] + 10.0
+    assert replay[0] <= when <= replay[0] + slack
+    traj = full.trajectory
+    expected = traj[traj["time"] <= when].reset_index(drop=True)
+    pd.testing.assert_frame_equal(stopped.trajectory, expected, check_exact=True)
+    assert stopped.summary["verdict"] == full.summary["verdict"] == "migrating"
+    assert stopped.summary["window"][1] == pytest.approx(when)
+    assert any("stopped early" in note for note in stopped.summary["notes"])
+
+
+def test_migrating_rule_needs_twice_the_verdicts_evidence():
+    """Where the rule stops a run as migrating, the window so far already shows MARGIN times the
+    displacement and net LB T1s that migration needs (and the full run migrates)."""
+    full = api.run("quick", "vertex", FAST)
+    t, rule = _replayed_stop(full, "migrating")
+    assert rule in ("migrating", "window closed")
+    partial = measure_window(prefix(full.model_run, t), full.summary["model_transient"])
+    if rule == "migrating":
+        size = full.model_run.length_scale
+        assert partial.lb_relative_displacement > MARGIN * MIGRATION_DISPLACEMENT * size
+        assert partial.t1_lb_in_window >= MARGIN * MIGRATION_T1S
+    assert full.summary["migrating"]
+
+
+def test_off_is_the_full_run():
+    """The default (off) never stops a run: the window reaches the run's end."""
+    result = api.run("quick", "vertex", [*FAST, "run.duration=4.0", "run.transient=1.0"])
+    assert result.summary["stopped_early_at"] is None
+    assert result.summary["scene"]["run"]["stop_when_settled"] == "off"
+
+
+def test_threshold_runs_stop_but_curve_points_do_not():
+    """compare.early_stop reaches the threshold search's runs; the velocity curve at the same v0
+    reports the full-window LB velocity (the value of a run with the rule off)."""
+    scene = load_scene("quick", [*FAST, "compare.early_stop='migrating'"])
+    options = SweepOptions(workers=1)
+    (evidence,) = classify_each(scene, "vertex", [0.15], options)
+    assert evidence.details["stopped_early_at"] is not None
+    curve = velocity_curve(
+        scene.with_overrides(["compare.seeds_per_velocity=1"]), "vertex", [0.15], options
+    )
+    full = api.run("quick", "vertex", FAST)
+    assert curve["lb_relative_velocity"].iloc[0] == full.summary["lb_relative_velocity"]
+    assert not math.isclose(evidence.lb_relative_velocity, full.summary["lb_relative_velocity"])
+
+
+def test_bad_mode_names_the_key():
+    with pytest.raises(ValueError, match="run.stop_when_settled = 'sometimes'"):
+        SettleRule("sometimes", 0.0, 1.0)
