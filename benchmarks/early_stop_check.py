@@ -11,7 +11,7 @@ stops are, if anything, earlier and its errors no fewer.)
 
 Usage::
 
-    python benchmarks/early_stop_check.py --out results/early_stop.json   # ~10 min on 2 cores
+    python benchmarks/early_stop_check.py --sets quick --out results/early_stop.json
 """
 
 from __future__ import annotations
@@ -20,17 +20,19 @@ import argparse
 import json
 import time
 from concurrent.futures import ProcessPoolExecutor
+from itertools import zip_longest
 from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 
 # (scene, model, threshold, factors, seeds): near the thresholds measured by `foam compare`
-# (README: quick vertex 0.0476 m/s, Potts 0.0555 pixel/MCS; default 0.0240 m/s, 0.00768).
+# (quick vertex 0.0529 m/s measured by this branch, the others from README: quick Potts 0.0555
+# pixel/MCS; default 0.0240 m/s, 0.00768).
 SETS = {
     "quick": [
-        ("quick", "vertex", 0.0476, (0.7, 0.85, 1.0, 1.2, 1.45, 2.0), (1, 2, 3, 4)),
-        ("quick", "potts", 0.0555, (0.7, 0.85, 1.0, 1.2, 1.45, 2.0), (1, 2, 3, 4)),
+        ("quick", "vertex", 0.0529, (0.85, 1.0, 1.2, 1.5), (1, 2, 3)),
+        ("quick", "potts", 0.0555, (0.85, 1.0, 1.2, 1.5), (1, 2, 3)),
     ],
     "default": [
         ("default", "vertex", 0.0240, (0.8, 1.0, 1.25, 1.6), (1, 2, 3)),
@@ -38,13 +40,10 @@ SETS = {
     ],
 }
 VARIANTS = [
-    ("migrating", 1.0, 2.0),
-    ("migrating", 1.25, 2.0),
-    ("migrating", 1.5, 2.0),
     ("migrating", 2.0, 2.0),
-    ("both", 1.25, 2.0),
-    ("both", 1.25, 3.0),
-    ("both", 1.5, 3.0),
+    ("migrating", 1.0, 2.0),
+    ("both", 2.0, 2.0),
+    ("both", 2.0, 3.0),
 ]
 
 
@@ -133,19 +132,22 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("results/early_stop.json"))
     args = parser.parse_args()
-    jobs = [
-        (scene, model, threshold * factor, seed)
+    per_model = [
+        [(scene, model, threshold * factor, seed) for factor in factors for seed in seeds]
         for name in args.sets
         for scene, model, threshold, factors, seeds in SETS[name]
-        for factor in factors
-        for seed in seeds
     ]
-    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-        rows = list(pool.map(one, jobs))
+    # Interleaved, so that a check read while it runs has every model.
+    jobs = [job for group in zip_longest(*per_model) for job in group if job is not None]
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    temporary = args.out.with_suffix(".tmp")
-    temporary.write_text(json.dumps(rows, indent=1, default=float))
-    temporary.replace(args.out)
+    rows = []
+    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
+        for row in pool.map(one, jobs):
+            rows.append(row)
+            # Rewritten after each run (atomically), so a long check can be read while it runs.
+            temporary = args.out.with_suffix(".tmp")
+            temporary.write_text(json.dumps(rows, indent=1, default=float))
+            temporary.replace(args.out)
     print("\n".join(summarise(rows)))
 
 

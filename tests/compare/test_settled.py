@@ -30,17 +30,21 @@ def _replayed_stop(result, mode: str) -> tuple[float, str] | None:
     return None
 
 
-@pytest.mark.parametrize("model, overrides", [("vertex", FAST), ("potts", ["foam.seed=2"])])
-def test_stopped_run_is_the_prefix_of_the_full_run(model, overrides):
+# A Potts run just below its threshold (~0.055 pixel/MCS) that the plug rule settles.
+SLOW_POTTS = ["effects.flow.velocity=0.0472", "foam.seed=1"]
+
+
+@pytest.mark.parametrize(
+    "model, overrides, mode, verdict",
+    [("vertex", FAST, "migrating", "migrating"), ("potts", SLOW_POTTS, "both", "plug")],
+)
+def test_stopped_run_is_the_prefix_of_the_full_run(model, overrides, mode, verdict):
     """Online and replayed rules stop at the same sample; the stopped trajectory equals the full
     run's up to there bit for bit (same seed, same state), with the full run's verdict."""
-    velocity = ["effects.flow.velocity=0.15"] if model == "potts" else []
-    full = api.run("quick", model, [*overrides, *velocity])
-    replay = _replayed_stop(full, "migrating")
-    if model == "potts" and replay is None:
-        pytest.skip("this Potts run never settles as migrating (see test below for vertex)")
-    assert replay is not None, "a run at 3x threshold should settle as migrating"
-    stopped = api.run("quick", model, [*overrides, *velocity, "run.stop_when_settled='migrating'"])
+    full = api.run("quick", model, overrides)
+    replay = _replayed_stop(full, mode)
+    assert replay is not None, f"this {model} run should settle ({mode})"
+    stopped = api.run("quick", model, [*overrides, f"run.stop_when_settled={mode!r}"])
     when = stopped.summary["stopped_early_at"]
     assert when is not None and stopped.summary["stopped_early_rule"].startswith(replay[1])
     # Potts T1s are confirmed potts.flicker_time after they happen, so online may stop later.
@@ -49,7 +53,7 @@ def test_stopped_run_is_the_prefix_of_the_full_run(model, overrides):
     traj = full.trajectory
     expected = traj[traj["time"] <= when].reset_index(drop=True)
     pd.testing.assert_frame_equal(stopped.trajectory, expected, check_exact=True)
-    assert stopped.summary["verdict"] == full.summary["verdict"] == "migrating"
+    assert stopped.summary["verdict"] == full.summary["verdict"] == verdict
     assert stopped.summary["window"][1] == pytest.approx(when)
     assert any("stopped early" in note for note in stopped.summary["notes"])
 
