@@ -43,9 +43,11 @@ MODES = ("off", "migrating", "both")
 MARGIN = 2.0
 # Upper bound of the LB's relative velocity for the plug rule, in block standard errors.
 PLUG_ERRORS = 2.0
-# The verdict is read at most this many times per run (each read builds the run so far: ~5 ms
-# for the default vertex foam), and not before this fraction of the window has passed.
-CHECKS = 40
+# The verdict is read about this many times per window, and not before MIN_WINDOW_FRACTION of
+# it has passed. Each read builds the run so far: at 40 reads a `quick` Potts run whose rule
+# never fires cost 14 % more CPU (0.99 against 0.87 s), a vertex run 5-10 %; 12 reads cut
+# that by 3x and stop a settled run at most 1/12 of the window later.
+CHECKS = 12
 MIN_WINDOW_FRACTION = 0.25
 PLUG_WINDOW_FRACTION = 0.5
 

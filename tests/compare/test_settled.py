@@ -30,8 +30,9 @@ def _replayed_stop(result, mode: str) -> tuple[float, str] | None:
     return None
 
 
-# A Potts run just below its threshold (~0.055 pixel/MCS) that the plug rule settles.
-SLOW_POTTS = ["effects.flow.velocity=0.0472", "foam.seed=1"]
+# A Potts run just below its threshold (~0.055 pixel/MCS) that the plug rule settles (one of
+# benchmarks/early_stop_check.py's runs).
+SLOW_POTTS = [f"effects.flow.velocity={0.0555 * 0.85!r}", "foam.seed=1"]
 
 
 @pytest.mark.parametrize(
