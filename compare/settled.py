@@ -16,7 +16,7 @@ run, and this module reads the same verdict over the window so far [transient, t
     LB then fell back by more than 0.5 d against the flow, or two of its T1s were undone.
     A migrating LB is the leading bubble of a moving chain of T1s; a plug LB's elastic lead
     (the paper's delta) is below 0.5 d, so falling back by more would take reverse T1s
-    against the imposed flow. Measured error rate: docs/physics-findings.md, item 19.
+    against the imposed flow. Measured error rate: docs/physics-findings.md, item 18.
 ``plug`` (mode ``both`` only)
     After half the window, no migration, and the displacement extrapolated to the end of the
     window at the upper bound of the LB's relative velocity (mean + ``PLUG_ERRORS`` block
