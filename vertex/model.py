@@ -156,6 +156,7 @@ class VertexModel:
         self.t2_max_area = t2_max_area
         self.t2_events: list[dict[str, Any]] = []
         self._t2_refused: set[int] = set()  # refused since the last topology change
+        self.stopped_at: float | None = None  # reduced time a caller's stop rule ended the run
         self.line_events: list[dict[str, Any]] = []
         # The run in progress (sample times, sampler, next sample): a checkpoint taken during
         # a run (from its progress callback) carries it, so the resumed run samples as the
@@ -374,6 +375,7 @@ class VertexModel:
         duration: float,
         n_samples: int,
         progress: Callable[[float, float], None] | None = None,
+        stop: Callable[[float, Callable[[], VertexResult]], bool] | None = None,
     ) -> VertexResult:
         """Advance by ``duration`` [reduced time], sampling ``n_samples`` rows (both ends included).
 
@@ -385,6 +387,10 @@ class VertexModel:
         ----------
         progress : callable, optional
             ``progress(elapsed, duration)`` after each sample.
+        stop : callable, optional
+            ``stop(time, partial) -> bool`` after each sample (``partial()`` builds the result
+            so far): True ends the run there, at ``stopped_at`` [reduced time]. The caller's
+            rule decides (compare's settled-verdict rule); the model only obeys.
         """
         if not duration > 0:
             raise ValueError(f"duration = {duration!r} is not allowed: must be > 0")
@@ -437,10 +443,15 @@ class VertexModel:
                 plan["next_sample"] = next_sample
                 if progress is not None:
                     progress(state.time - start, duration)
+                if stop is not None and stop(state.time, lambda: self._result(sampler, [])):
+                    self.stopped_at = state.time
+                    break
         self._plan = None
-        notes = self._notes()
+        return self._result(sampler, self._notes())
+
+    def _result(self, sampler: Sampler, notes: list[str]) -> VertexResult:
         return VertexResult(
-            sampler.table(), list(self.t1_events), list(self.line_events), notes, state
+            sampler.table(), list(self.t1_events), list(self.line_events), notes, self.state
         )
 
     def _t2(self, sampler: Sampler) -> None:

@@ -26,6 +26,7 @@ the outlet the measurement window ends (``window_end``, a note).
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Callable
 from typing import Any
@@ -40,8 +41,10 @@ from potts.observables import pair_t1_events
 
 from ..foam.network import FoamNetwork
 from ..foam.raster import rasterise
+from ..relaxed import fingerprint, relaxed_state, source_hash
 from ..result import T1_COLUMNS, ModelRun, empty_t1_table
 from ..scene import Scene, SceneError
+from ..settled import SettleRule
 from .lb_shape import pixel_shape
 
 __all__ = ["run_potts", "draw_labels"]
@@ -138,6 +141,32 @@ def _model(labels: np.ndarray, parameters: PottsParameters, rng: np.random.Gener
         ) from error
 
 
+def _annealed(
+    labels: np.ndarray, parameters: PottsParameters, rng: np.random.Generator, scene: Scene
+) -> tuple[np.ndarray, str]:
+    """The labels after ``potts.relax_mcs`` undriven MCS, and ``rng`` advanced as they leave it.
+
+    Computed once per set of inputs (:mod:`compare.relaxed`): the labels, the undriven
+    parameters (no v0 among them), the generator's state and the MCS. The flow model starts
+    from these labels and this generator state only, so a reused state gives the same run bit
+    for bit. Returns the labels and where they came from ("computed", "memory", "disk").
+    """
+    mcs = scene["potts.relax_mcs"]
+    key = fingerprint(
+        "potts.relax", labels, parameters, rng.bit_generator.state, mcs, source_hash("potts")
+    )
+
+    def compute() -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        relaxing = _model(labels, parameters, rng)
+        relaxing.run(mcs, sample_every=None)
+        info = {"rng_state": rng.bit_generator.state, "relax_mcs": mcs}
+        return {"labels": np.array(relaxing.state.labels)}, info
+
+    arrays, info, source = relaxed_state(key, compute)
+    rng.bit_generator.state = info["rng_state"]
+    return arrays["labels"], source
+
+
 def run_potts(
     scene: Scene,
     network: FoamNetwork,
@@ -204,9 +233,8 @@ def run_potts(
     rng = np.random.default_rng(scene["foam.seed"])
     extra: dict[str, Any] = {"lattice_shape": meta["shape"], "pixels_per_bubble": pixels}
     if scene["run.relax"] and scene["potts.relax_mcs"] > 0:
-        relaxing = _model(labels, _parameters(scene, target_area, large_bubble, False), rng)
-        relaxing.run(scene["potts.relax_mcs"], sample_every=None)
-        labels = relaxing.state.labels
+        undriven = _parameters(scene, target_area, large_bubble, False)
+        labels, extra["relax_reused"] = _annealed(labels, undriven, rng, scene)
         extra["relax_mcs"] = scene["potts.relax_mcs"]
     has_flow = scene.has("effects.flow")
     model = _model(labels, _parameters(scene, target_area, large_bubble, has_flow), rng)
@@ -226,52 +254,84 @@ def run_potts(
     resumed = checkpoints.restore(model) if checkpoints is not None else None
     if resumed:
         start_time, samples = resumed["start_time"], list(resumed["samples"])
-    # The samples so far fall every sample_every MCS: the rest of the run samples on that grid.
-    model.run(duration - (len(samples) - 1) * sample_every, sample_every, report)
-    events = _t1_table(model, start_time, scene["potts.flicker_time"])
-    trajectory = _trajectory(samples, start_time, model, events)
-    forces = trajectory["driving_force"].to_numpy()
-    window_end = None
-    if channel:
-        window_end = _channel_summary(model, samples, start_time, extra, notes)
-    extra["lattice_invalid_at"] = None
-    if model.invalid_time is not None:
-        # Never silently wrong: the run stopped at its last valid sample and says why.
-        extra["lattice_invalid_at"] = float(model.invalid_time - start_time)
-        last = float(samples[-1]["time"] - start_time)
-        window_end = last if window_end is None else min(window_end, last)
-        notes.append(
-            f"the run stopped at t = {extra['lattice_invalid_at']:.0f} MCS: {model.invalid_reason}"
+
+    def finish(samples: list[dict], notes: list[str], extra: dict, partial: bool) -> ModelRun:
+        """The ModelRun of ``samples`` (the finished run, or the run so far for the rule)."""
+        events = _t1_table(model, start_time, scene["potts.flicker_time"])
+        trajectory = _trajectory(samples, start_time, model, events)
+        forces = trajectory["driving_force"].to_numpy()
+        window_end = None
+        if channel:
+            window_end = _channel_summary(model, samples, start_time, extra, notes)
+        extra["lattice_invalid_at"] = None
+        if model.invalid_time is not None:
+            # Never silently wrong: the run stopped at its last valid sample and says why.
+            extra["lattice_invalid_at"] = float(model.invalid_time - start_time)
+            last = float(samples[-1]["time"] - start_time)
+            window_end = last if window_end is None else min(window_end, last)
+            notes.append(
+                f"the run stopped at t = {extra['lattice_invalid_at']:.0f} MCS: "
+                f"{model.invalid_reason}"
+            )
+        extra.update(
+            temperature=scene["potts.temperature"],
+            neighbour_order=scene["potts.neighbour_order"],
+            terms=[term.name for term in model.terms],
+            mean_driving_force=float(np.mean(forces)) if has_flow else 0.0,
+            large_bubble_label=large_bubble,
         )
-    extra.update(
-        temperature=scene["potts.temperature"],
-        neighbour_order=scene["potts.neighbour_order"],
-        terms=[term.name for term in model.terms],
-        mean_driving_force=float(np.mean(forces)) if has_flow else 0.0,
-        large_bubble_label=large_bubble,
-    )
-    state = model.state
-    if large_bubble is not None and model.invalid_time is None:
-        # The LB's final shape: a pinned LB is stretched across the flow (threshold_search).
-        elongation, angle = pixel_shape(state.labels == large_bubble)
-        extra["lb_elongation"] = elongation
-        extra["lb_across_flow"] = bool(abs(math.cos(angle)) < math.sqrt(0.5))
-    return ModelRun(
-        model="potts",
-        trajectory=trajectory,
-        t1_events=events,
-        flow_velocity=scene["effects.flow.velocity"] if has_flow else 0.0,
-        units={"length": "pixel", "time": "MCS", "velocity": "pixel/MCS", "pressure": "J/pixel"},
-        length_scale=float(np.sqrt(pixels)),
-        steps=round(model.state.time - start_time),
-        window_end=window_end,
-        notes=notes,
-        summary_extra=extra,
-        draw=lambda ax: draw_labels(
-            ax, state.labels, large_bubble, model.wall_label, model.medium_label
-        ),
-        state=model.checkpoint(),
-    )
+        state = model.state
+        if large_bubble is not None and model.invalid_time is None:
+            # The LB's final shape: a pinned LB is stretched across the flow (threshold_search).
+            elongation, angle = pixel_shape(state.labels == large_bubble)
+            extra["lb_elongation"] = elongation
+            extra["lb_across_flow"] = bool(abs(math.cos(angle)) < math.sqrt(0.5))
+        return ModelRun(
+            model="potts",
+            trajectory=trajectory,
+            t1_events=events,
+            flow_velocity=scene["effects.flow.velocity"] if has_flow else 0.0,
+            units={
+                "length": "pixel",
+                "time": "MCS",
+                "velocity": "pixel/MCS",
+                "pressure": "J/pixel",
+            },
+            length_scale=float(np.sqrt(pixels)),
+            steps=round(model.state.time - start_time),
+            window_end=window_end,
+            notes=notes,
+            summary_extra=extra,
+            draw=lambda ax: draw_labels(
+                ax, state.labels, large_bubble, model.wall_label, model.medium_label
+            ),
+            state=None if partial else model.checkpoint(),
+        )
+
+    rule = None
+    if has_flow and scene["run.stop_when_settled"] != "off":
+        rule = SettleRule(scene["run.stop_when_settled"], scene["run.transient"], duration)
+    settled_by = [""]
+
+    def stop() -> bool:
+        if rule is None or not rule.due(model.state.time - start_time):
+            return False
+        partial = finish(list(samples), list(notes), copy.deepcopy(extra), True)
+        settled_by[0] = rule.settled(partial)
+        return bool(settled_by[0])
+
+    # The samples so far fall every sample_every MCS: the rest of the run samples on that grid.
+    model.run(duration - (len(samples) - 1) * sample_every, sample_every, report, stop)
+    if model.stopped_at is not None:
+        when = float(model.stopped_at - start_time)
+        extra["stopped_early_at"] = when
+        extra["stopped_early_rule"] = f"{settled_by[0]}: {rule.describe(settled_by[0])}"
+        notes.append(
+            f"stopped early at t = {when:.0f} MCS (run.stop_when_settled = "
+            f"{scene['run.stop_when_settled']!r}): {extra['stopped_early_rule']}; the LB velocity "
+            "is over the shorter window"
+        )
+    return finish(samples, notes, extra, False)
 
 
 def _channel_summary(
