@@ -98,10 +98,13 @@ class TimeStepRule:
         if self.safety > 1:
             raise ValueError(f"safety = {self.safety!r} is not allowed: must be <= 1")
 
-    def choose(self, work: Workspace) -> tuple[float, float]:
-        """(dt, v_max) for the velocities, mobilities and stiffnesses in ``work``."""
+    def choose(self, work: Workspace, kernel_set: Any = kernels) -> tuple[float, float]:
+        """(dt, v_max) for the velocities, mobilities and stiffnesses in ``work``.
+
+        ``kernel_set`` is the :class:`Stepper`'s (``vertex.kernels`` or its threaded twin).
+        """
         safety = self.safety if self.use_stiffness else 0.0
-        dt, v_max = kernels.time_step(
+        dt, v_max = kernel_set.time_step(
             work.velocity,
             work.mobility,
             work.stiffness if self.use_stiffness else work.mobility * 0.0,
@@ -243,6 +246,9 @@ class Stepper:
         None: edge lengths are never scanned.
     flow_velocity : float or None
         v0 [U] of the line L; None: no line is driven.
+    threads : int
+        Threads of the step's kernels (``vertex.threads``); the trajectory is the same bit for
+        bit whatever the count (:mod:`vertex.kernels_parallel`).
     """
 
     def __init__(
@@ -253,6 +259,7 @@ class Stepper:
         rule: TimeStepRule,
         t1: T1Settings | None = None,
         flow_velocity: float | None = None,
+        threads: int = 1,
     ) -> None:
         self.terms = tuple(terms)
         self.friction = friction
@@ -262,10 +269,21 @@ class Stepper:
         self.work = Workspace.for_mesh(mesh)
         # The refractory rule's memory of new edges (None: the paper's rule keeps none).
         self.new_edges = NewEdges() if t1 is not None and t1.rule == "refractory" else None
+        # --- threads hook (vertex.threads): the kernel set the step calls, the serial module
+        # or the same kernels on several threads, bit-identical (vertex/kernels_parallel.py).
+        self.kernels: Any = kernels
+        if threads != 1:
+            from .kernels_parallel import ThreadedKernels
+
+            self.kernels = ThreadedKernels(threads)
+        # --- end of the threads hook
 
     def evaluate(self, mesh: Mesh, face_first: np.ndarray) -> None:
         """Steps (b) and (c): geometry, forces and stiffness of the listed terms, velocities."""
         work = self.work
+        if self.kernels is not kernels:  # threads hook
+            self.kernels.evaluate(mesh, face_first, self.terms, self.friction, work)
+            return
         kernels.clear(work.force, work.stiffness)
         kernels.geometry(
             mesh.positions,
@@ -290,10 +308,10 @@ class Stepper:
         work = self.work
         if self.flow_velocity is not None:
             kernels.drive_line(line_vertices, self.flow_velocity, work.velocity, work.mobility)
-        dt, v_max = self.rule.choose(work)
+        dt, v_max = self.rule.choose(work, self.kernels)
         info = StepInfo(dt, v_max)
         if self.t1 is not None:
-            count = kernels.short_edges(
+            count = self.kernels.short_edges(
                 work.edge_vectors,
                 mesh.edge_vertices,
                 work.velocity,
@@ -332,7 +350,7 @@ class Stepper:
                 # towards zero length and inversion; the rest of the foam moves on.
                 for record in info.t1_records:
                     work.velocity[mesh.edge_vertices[record.edge]] = 0.0
-        kernels.move(mesh.positions, work.velocity, dt)
+        self.kernels.move(mesh.positions, work.velocity, dt)
         if self.new_edges is not None:
             self.new_edges.clock += dt
         return info
@@ -457,6 +475,7 @@ def relax(
     rule: TimeStepRule | None = None,
     fixed_vertices: np.ndarray = EMPTY,
     coarse_tolerance: float = 1e-2,
+    threads: int = 1,
 ) -> RelaxReport:
     """Relax ``mesh`` in place to mechanical equilibrium, max |F| < ``tolerance`` [gamma h].
 
@@ -473,6 +492,8 @@ def relax(
         Vertices held in place (the line L for the paper's "closest equilibrium").
     friction : PlateFriction, optional
         Only its coefficient and min_length are used (the exponent is set to 1).
+    threads : int
+        Threads of the step's kernels (the result does not depend on it).
     """
     if not tolerance > 0:
         raise ValueError(f"tolerance = {tolerance!r} is not allowed: must be > 0")
@@ -490,6 +511,7 @@ def relax(
         rule or TimeStepRule(),
         t1,
         flow_velocity=0.0 if fixed_vertices.size else None,
+        threads=threads,
     )
     free = np.setdiff1d(np.arange(mesh.n_vertices), fixed_vertices)
     records: list[Any] = []
