@@ -107,6 +107,8 @@ class VertexModel:
         v0 [U]; None: no line L is built.
     line_position : float or None
         x of L [sqrt(A)]; default half a box from the LB centroid (or mid-box without LB).
+    threads : int
+        Threads of the step's kernels; the trajectory does not depend on it.
     """
 
     def __init__(
@@ -118,13 +120,14 @@ class VertexModel:
         t1: T1Settings | None = None,
         flow_velocity: float | None = None,
         line_position: float | None = None,
+        threads: int = 1,
     ) -> None:
         if flow_velocity is not None and not np.isfinite(flow_velocity):
             raise ValueError(f"flow_velocity = {flow_velocity!r} is not allowed: must be finite")
         mesh = mesh.copy()
         self.terms = tuple(terms)
         self.has_pressure = any(isinstance(t, GasPressure) for t in self.terms)
-        self.stepper = Stepper(mesh, self.terms, friction, rule, t1, flow_velocity)
+        self.stepper = Stepper(mesh, self.terms, friction, rule, t1, flow_velocity, threads)
         self.state = VertexState(mesh, face_first_half_edges(mesh))
         self.t1_events: list[dict[str, Any]] = []
         self._refusals_logged: set[int] = set()

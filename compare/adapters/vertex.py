@@ -134,6 +134,7 @@ def run_vertex(
             t1=t1,
             friction=friction,
             rule=rule,
+            threads=scene["vertex.threads"],
         )
         extra["relax"] = {
             "residual_force_gamma_h": report.residual,
@@ -147,7 +148,15 @@ def run_vertex(
     has_flow = scene.has("effects.flow")
     v0_si = scene["effects.flow.velocity"] if has_flow else 0.0
     v0 = v0_si / units.velocity
-    model = VertexModel(mesh, tuple(terms), friction, rule, t1, v0 if has_flow else None)
+    model = VertexModel(
+        mesh,
+        tuple(terms),
+        friction,
+        rule,
+        t1,
+        v0 if has_flow else None,
+        threads=scene["vertex.threads"],
+    )
     line_start = line_mean_x(model.mesh, model.state.line_vertices) if has_flow else None
     duration = _duration_seconds(scene, units) / units.time
 

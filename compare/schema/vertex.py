@@ -45,4 +45,13 @@ VERTEX = {
         doc="upper bound of the time step (bounds it when the foam is at rest)",
         role="accuracy",
     ),
+    "threads": Key(
+        "int",
+        1,
+        low=1,
+        high=256,
+        doc="threads of the step's kernels (more than the machine has run on as many as it has); "
+        "the trajectory does not depend on it, bit for bit",
+        role="speed",
+    ),
 }
