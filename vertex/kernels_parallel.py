@@ -25,11 +25,20 @@ count, see :class:`ThreadedKernels`). Units and conventions as in :mod:`vertex.k
 
 from __future__ import annotations
 
-import numba
-import numpy as np
-from numba import njit, prange
+import os
 
-from .kernels import CALLS
+# libgomp's threads spin while they wait for work (the default, OMP_WAIT_POLICY unset). On a
+# loaded machine the spinning thread holds the core that the thread it waits for needs: an
+# empty two-thread region measured 28 ms (median of 50, load average 14 on 2 cores) against
+# 52 us with passive waiting, and a step has about a dozen regions. Set before numba first
+# starts its OpenMP pool (it reads the variable once); a user's own setting is kept.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numba  # noqa: E402
+import numpy as np  # noqa: E402
+from numba import njit, prange  # noqa: E402
+
+from .kernels import CALLS  # noqa: E402
 
 __all__ = ["ThreadedKernels", "available_threads"]
 
