@@ -80,6 +80,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench = commands.add_parser("bench", help="run the benchmarks in benchmarks/ (source tree)")
     bench.add_argument("--quick", action="store_true", help="small sizes only")
     bench.add_argument("names", nargs="*", help="benchmark names (default: all), e.g. vertex_step")
+    bench.add_argument(
+        "--json",
+        action="store_true",
+        help="one JSON object on stdout: every benchmark's figures by name (tables on stderr)",
+    )
     scenes = commands.add_parser("scenes", help="list the built-in scenes")
     scenes.add_argument(
         "--show", metavar="NAME", help="print one scene resolved with its defaults (TOML)"
@@ -482,11 +487,56 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 f"benchmark {name!r} is not allowed: expected one of {', '.join(known)}"
             )
     chosen = [known[n] for n in args.names] if args.names else scripts
+    if args.json:
+        return _bench_json(chosen, args.quick)
     status = 0
     for script in chosen:
         print(f"== {script.name}", flush=True)
         command = [sys.executable, str(script)] + (["--quick"] if args.quick else [])
         status = max(status, subprocess.call(command))
+    return status
+
+
+def _bench_json(scripts: list[Path], quick: bool) -> int:
+    """``foam bench --json``: each benchmark run with ``--json``, their objects in one.
+
+    A benchmark prints its table on stderr and one JSON object on stdout; its figures appear
+    under its name (``vertex_step``, ``potts_sweep``). One that fails or prints no object is
+    listed with its exit status under ``"error"``, and the command's status is then non-zero.
+    """
+    import json
+    import os
+    import platform
+    import subprocess
+    from datetime import UTC, datetime
+
+    model = platform.processor() or platform.machine()
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        names = [line for line in cpuinfo.read_text().splitlines() if line.startswith("model name")]
+        model = names[0].split(":", 1)[1].strip() if names else model
+    report: dict = {
+        "command": "foam bench --json" + (" --quick" if quick else ""),
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}",
+        "load_average_at_start": list(os.getloadavg()),
+        "benchmarks": {},
+    }
+    status = 0
+    for script in scripts:
+        command = [sys.executable, str(script), "--json"] + (["--quick"] if quick else [])
+        done = subprocess.run(command, stdout=subprocess.PIPE, text=True)
+        name = script.stem.removeprefix("bench_")
+        try:
+            figures = json.loads(done.stdout)
+            if done.returncode:
+                raise ValueError
+        except ValueError:
+            figures = {"error": f"exit status {done.returncode}, no JSON object on stdout"}
+            status = max(status, done.returncode or 1)
+        report["benchmarks"][name] = figures
+    report["load_average_at_end"] = list(os.getloadavg())
+    print(json.dumps(report, indent=1))
     return status
 
 

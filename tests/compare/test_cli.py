@@ -42,3 +42,28 @@ def test_existing_output_is_never_overwritten_without_force(tmp_path, capsys):
     assert status == 2
     assert "already exists" in capsys.readouterr().err
     assert (out / "precious.txt").read_text() == "results a user asked to keep"
+
+
+def test_bench_json_collects_each_benchmark_and_reports_a_failure(tmp_path, capsys):
+    import json
+
+    from compare.cli import _bench_json
+
+    good = tmp_path / "bench_good.py"
+    good.write_text(
+        "import json, sys\n"
+        "print('table', file=sys.stderr)\n"
+        "print(json.dumps({'rate': 2.5, 'quick': '--quick' in sys.argv}))\n"
+    )
+    bad = tmp_path / "bench_bad.py"
+    bad.write_text("import sys\nprint('not json')\nsys.exit(3)\n")
+    status = _bench_json([good, bad], quick=True)
+    report = json.loads(capsys.readouterr().out)
+    assert report["benchmarks"]["good"] == {"rate": 2.5, "quick": True}
+    assert "exit status 3" in report["benchmarks"]["bad"]["error"]
+    assert status == 3  # a failed benchmark is not hidden in the JSON
+
+
+def test_bench_unknown_name_exits_2(capsys):
+    assert main(["bench", "--json", "no_such_bench"]) == 2
+    assert "no_such_bench" in capsys.readouterr().err
