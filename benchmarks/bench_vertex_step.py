@@ -40,6 +40,7 @@ from vertex import GasPressure, LineTension, Mesh, PlateFriction, T1Settings, Ti
 from vertex.flow import walk_line
 from vertex.geometry import face_first_half_edges
 from vertex.integrate import Stepper
+from vertex.kernels_parallel import ThreadedKernels
 from vertex.model import VertexModel
 from vertex.reference import reference_step
 from vertex.t1_rule import NewEdges
@@ -159,15 +160,17 @@ def vertex_threads(mesh: Mesh, steps: int, rounds: int = 7) -> dict:
     if numba.config.NUMBA_NUM_THREADS < 2:
         return {"skipped": "NUMBA_NUM_THREADS < 2: no second thread to measure"}
     cases = {}
-    for threads in (1, 2):
+    for name, threads in (("1", 1), ("threaded_1", 1), ("2", 2)):
         copy = mesh.copy()
         first = face_first_half_edges(copy)
         line = walk_line(copy, 0.75 * copy.box[0])
         stepper = Stepper(
             copy, TERMS, PlateFriction(), TimeStepRule(), T1Settings(EPSILON), 0.5, threads
         )
+        if name == "threaded_1":  # the gathering kernels on one thread: their own overhead
+            stepper.kernels = ThreadedKernels(1)
         stepper.step(copy, first, line)  # compile / warm up
-        cases[threads] = (stepper, copy, first, line)
+        cases[name] = (stepper, copy, first, line)
     _probe(1), _probe(2), _region_latency()
     per_round = []
     for _ in range(rounds):
@@ -182,7 +185,8 @@ def vertex_threads(mesh: Mesh, steps: int, rounds: int = 7) -> dict:
     speedup = np.array([r["step_1"] / r["step_2"] for r in per_round])
     best_1 = min(r["step_1"] for r in per_round)
     best_2 = min(r["step_2"] for r in per_round)
-    same = bool(np.array_equal(cases[1][1].positions, cases[2][1].positions))
+    gather_cost = np.array([r["step_threaded_1"] / r["step_1"] for r in per_round])
+    same = all(np.array_equal(cases["1"][1].positions, c[1].positions) for c in cases.values())
     return {
         "bubbles": mesh.n_bubbles,
         "vertices": mesh.n_vertices,
@@ -196,6 +200,8 @@ def vertex_threads(mesh: Mesh, steps: int, rounds: int = 7) -> dict:
         "second_core_availability_median": float(np.median(availability)),
         "second_core_availability_best": float(availability.max()),
         "speedup_over_availability_median_round": float(np.median(speedup / availability)),
+        "threaded_kernels_on_1_thread_cost_median": float(np.median(gather_cost)),
+        "parallel_regions_per_step": 13,
         "empty_region_2_threads_s_median": float(np.median([r["region_2"] for r in per_round])),
         "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "unset"),
         "threading_layer": numba.threading_layer(),
@@ -321,6 +327,8 @@ def main() -> None:
             f"(median round; best chunks {threads['speedup_best_chunks']:.2f}x), second core "
             f"available {threads['second_core_availability_median']:.2f}x (probe, median), "
             f"speed-up / availability {threads['speedup_over_availability_median_round']:.2f}; "
+            f"threaded kernels on 1 thread cost "
+            f"{threads['threaded_kernels_on_1_thread_cost_median']:.2f}x the serial; "
             f"same positions: {threads['same_positions_after_all_rounds']}"
         )
     if args.json:
