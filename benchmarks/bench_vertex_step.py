@@ -40,10 +40,10 @@ from vertex import GasPressure, LineTension, Mesh, PlateFriction, T1Settings, Ti
 from vertex.flow import walk_line
 from vertex.geometry import face_first_half_edges
 from vertex.integrate import Stepper
-from vertex.kernels_parallel import ThreadedKernels
 from vertex.model import VertexModel
 from vertex.reference import reference_step
 from vertex.t1_rule import NewEdges
+from vertex.threaded import ThreadedKernels
 
 TERMS = (LineTension(1.0), GasPressure(100.0))
 SIZES = ((40, 26, 300, 10), (126, 80, 60, 3), (400, 250, 8, 1))  # nx, ny, fast steps, numpy steps

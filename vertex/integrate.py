@@ -273,7 +273,7 @@ class Stepper:
         # or the same kernels on several threads, bit-identical (vertex/kernels_parallel.py).
         self.kernels: Any = kernels
         if threads != 1:
-            from .kernels_parallel import ThreadedKernels
+            from .threaded import ThreadedKernels
 
             self.kernels = ThreadedKernels(threads)
         # --- end of the threads hook

@@ -17,10 +17,10 @@ The two maxima of the time step and the short-edge scan are split into fixed chu
 elements: a maximum does not depend on the order it is taken in, and the scan's chunks are
 concatenated in order, so they too give the serial result.
 
-Every wrapper adds one to the same ``kernels.CALLS[name]`` as its serial twin, so the tests that
-prove an absent effect is never evaluated hold on any number of threads. The kernels are
-compiled with ``parallel=True`` (numba's threading layer; ``numba.set_num_threads`` picks the
-count, see :class:`ThreadedKernels`). Units and conventions as in :mod:`vertex.kernels`.
+The kernels are compiled with ``parallel=True`` (numba's threading layer) and called through
+:class:`vertex.threaded.ThreadedKernels`, which sets the thread count and adds one to the same
+``kernels.CALLS[name]`` as the serial twin, so the tests that prove an absent effect is never
+evaluated hold on any number of threads. Units and conventions as in :mod:`vertex.kernels`.
 """
 
 from __future__ import annotations
@@ -34,20 +34,12 @@ import os
 # starts its OpenMP pool (it reads the variable once); a user's own setting is kept.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-import numba  # noqa: E402
 import numpy as np  # noqa: E402
 from numba import njit, prange  # noqa: E402
 
-from .kernels import CALLS  # noqa: E402
-
-__all__ = ["ThreadedKernels", "available_threads"]
+__all__: list[str] = []  # the kernels are called through vertex.threaded.ThreadedKernels
 
 CHUNK = 4096  # elements per chunk of the maxima and the short-edge scan
-
-
-def available_threads() -> int:
-    """Most threads numba's pool can run in this process (``NUMBA_NUM_THREADS``, default CPUs)."""
-    return int(numba.config.NUMBA_NUM_THREADS)
 
 
 # --------------------------------------------------------------------------------------------
@@ -400,146 +392,3 @@ def _clear(force, stiffness):
         force[i, 0] = 0.0
         force[i, 1] = 0.0
         stiffness[i] = 0.0
-
-
-class ThreadedKernels:
-    """The kernel set the :class:`~vertex.integrate.Stepper` calls when ``threads > 1``.
-
-    It has the serial module's ``time_step``, ``short_edges`` and ``move`` (same arguments, same
-    results) and one ``evaluate`` for steps (b) and (c): geometry, the listed force terms and the
-    friction law. A term or friction law it does not know is evaluated by its own (serial)
-    ``accumulate`` / ``apply``, so a new term is correct before it has a threaded kernel.
-
-    Parameters
-    ----------
-    threads : int
-        Threads to use, >= 1; more than :func:`available_threads` runs on that many (the
-        result does not depend on the count).
-    """
-
-    def __init__(self, threads: int) -> None:
-        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
-            raise ValueError(f"threads = {threads!r} is not allowed: expected an int >= 1")
-        self.threads = min(int(threads), available_threads())
-
-    def _enter(self) -> int:
-        previous = numba.get_num_threads()
-        numba.set_num_threads(self.threads)
-        return previous
-
-    def evaluate(self, mesh, face_first, terms, friction, work) -> None:
-        """Fill ``work`` (forces, stiffness, velocities, mobilities) as the serial evaluate."""
-        from .forces import GasPressure, LineTension  # late: forces imports the serial kernels
-        from .friction import PlateFriction
-
-        previous = self._enter()
-        try:
-            _clear(work.force, work.stiffness)
-            CALLS["geometry"] += 1
-            _geometry(
-                mesh.positions,
-                mesh.edge_vertices,
-                mesh.edge_shift,
-                mesh.box,
-                face_first,
-                mesh.half_edge_next,
-                work.edge_vectors,
-                work.edge_lengths,
-                work.areas,
-            )
-            for term in terms:
-                if type(term) is LineTension:
-                    CALLS["tension"] += 1
-                    _tension(
-                        work.edge_vectors,
-                        work.edge_lengths,
-                        mesh.vertex_half_edges,
-                        term.line_tension,
-                        work.force,
-                        work.stiffness,
-                    )
-                elif type(term) is GasPressure:
-                    CALLS["gas_pressure"] += 1
-                    _gas_pressure(
-                        work.edge_vectors,
-                        mesh.vertex_half_edges,
-                        mesh.half_edge_face,
-                        mesh.half_edge_next,
-                        face_first,
-                        work.areas,
-                        mesh.target_area,
-                        term.gas_modulus,
-                        work.pressure,
-                        work.face_gradient,
-                        work.half_edge_gradient,
-                        work.force,
-                        work.stiffness,
-                    )
-                else:
-                    term.accumulate(mesh, work)
-            if type(friction) is not PlateFriction:
-                friction.apply(mesh, work)
-            elif friction.is_linear:
-                CALLS["linear_friction"] += 1
-                _linear_friction(
-                    work.force,
-                    work.edge_vectors,
-                    mesh.vertex_half_edges,
-                    friction.coefficient,
-                    friction.min_length,
-                    work.velocity,
-                    work.mobility,
-                )
-            else:
-                CALLS["power_friction"] += 1
-                _power_friction(
-                    work.force,
-                    work.edge_vectors,
-                    mesh.vertex_half_edges,
-                    friction.coefficient,
-                    friction.exponent,
-                    friction.min_length,
-                    work.velocity,
-                    work.mobility,
-                )
-        finally:
-            numba.set_num_threads(previous)
-
-    def time_step(self, velocity, mobility, stiffness, safety, max_move, dt_max):
-        """As :func:`vertex.kernels.time_step`: (dt, v_max)."""
-        CALLS["time_step"] += 1
-        previous = self._enter()
-        try:
-            return _time_step(velocity, mobility, stiffness, safety, max_move, dt_max)
-        finally:
-            numba.set_num_threads(previous)
-
-    def short_edges(self, edge_vectors, edge_vertices, velocity, dt, epsilon, found, predicted):
-        """As :func:`vertex.kernels.short_edges`: the count, ``found`` in edge order.
-
-        ``found`` and ``predicted`` need one slot per edge (the workspace's do); shorter ones
-        go to the serial kernel.
-        """
-        if found.shape[0] < edge_vertices.shape[0] or predicted.shape[0] < found.shape[0]:
-            from . import kernels
-
-            return kernels.short_edges(
-                edge_vectors, edge_vertices, velocity, dt, epsilon, found, predicted
-            )
-        CALLS["short_edges"] += 1
-        previous = self._enter()
-        try:
-            return _short_edges(
-                edge_vectors, edge_vertices, velocity, dt, epsilon, found, predicted
-            )
-        finally:
-            numba.set_num_threads(previous)
-
-    def move(self, positions, velocity, dt) -> None:
-        """As :func:`vertex.kernels.move`: positions += velocity * dt."""
-        CALLS["move"] += 1
-        previous = self._enter()
-        try:
-            _move(positions, velocity, dt)
-        finally:
-            numba.set_num_threads(previous)

@@ -16,8 +16,9 @@ from vertex import GasPressure, LineTension, PlateFriction, T1Settings, TimeStep
 from vertex.flow import walk_line
 from vertex.geometry import face_first_half_edges
 from vertex.integrate import Stepper
-from vertex.kernels_parallel import CHUNK, ThreadedKernels, _sum_by_index
+from vertex.kernels_parallel import CHUNK, _sum_by_index
 from vertex.reference import reference_velocities
+from vertex.threaded import ThreadedKernels
 
 from .conftest import perturbed, voronoi_foam
 
