@@ -124,6 +124,8 @@ class VertexModel:
     t2_max_area : float or None
         ``effects.t2``: a bubble of at most three sides whose area falls below this
         [sqrt(A)^2] is removed (:mod:`vertex.t2`); None: never (nothing is scanned).
+    threads : int
+        Threads of the step's kernels; the trajectory does not depend on it.
     """
 
     def __init__(
@@ -137,6 +139,7 @@ class VertexModel:
         line_position: float | None = None,
         step_halvings: int | None = DEFAULT_HALVINGS,
         t2_max_area: float | None = None,
+        threads: int = 1,
     ) -> None:
         if flow_velocity is not None and not np.isfinite(flow_velocity):
             raise ValueError(f"flow_velocity = {flow_velocity!r} is not allowed: must be finite")
@@ -144,7 +147,7 @@ class VertexModel:
         self.terms = tuple(terms)
         self.has_pressure = any(isinstance(t, GasPressure) for t in self.terms)
         guard = None if step_halvings is None else StepGuard(step_halvings)
-        self.stepper = Stepper(mesh, self.terms, friction, rule, t1, flow_velocity, guard)
+        self.stepper = Stepper(mesh, self.terms, friction, rule, t1, flow_velocity, guard, threads)
         self.state = VertexState(mesh, face_first_half_edges(mesh))
         self.t1_events: list[dict[str, Any]] = []
         self._refusals_logged: set[int] = set()

@@ -141,6 +141,7 @@ def run_vertex(
         v0 if has_flow else None,
         step_halvings=scene["vertex.step_halvings"],
         t2_max_area=scene["effects.t2.max_area"] if scene.has("effects.t2") else None,
+        threads=scene["vertex.threads"],
     )
     line_start = line_mean_x(model.mesh, model.state.line_vertices) if has_flow else None
     duration = _duration_seconds(scene, units) / units.time
@@ -302,6 +303,7 @@ def _relaxed_mesh(mesh, terms, t1, friction, rule, scene, extra, notes) -> Mesh:
             t1=t1,
             friction=friction,
             rule=rule,
+            threads=scene["vertex.threads"],
         )
         info = {
             "residual_force_gamma_h": float(report.residual),

@@ -55,4 +55,13 @@ VERTEX = {
         "at the first such step (it is never kept)",
         role="accuracy",
     ),
+    "threads": Key(
+        "int",
+        1,
+        low=1,
+        high=256,
+        doc="threads of the step's kernels (more than the machine has run on as many as it has); "
+        "the trajectory does not depend on it, bit for bit",
+        role="speed",
+    ),
 }
