@@ -61,6 +61,7 @@ __all__ = [
 ]
 
 EMPTY = np.zeros(0, dtype=np.int64)
+IMPLICIT_COARSE_TOLERANCE = 1e-5  # relax's dynamics stage with an implicit gas [gamma h]
 
 
 @dataclass(frozen=True)
@@ -231,7 +232,11 @@ def perform_t1s(
 
 
 class Stepper:
-    """The explicit step for a fixed set of terms, a friction law and optional T1s and flow.
+    """The step for a fixed set of terms, a friction law and optional T1s and flow.
+
+    Explicit (the paper's) unless a term answers the step implicitly
+    (:class:`vertex.implicit_gas.ImplicitGasPressure`): that term then replaces the explicit
+    velocities by its own after the rule chose dt, and may shorten dt to keep the cap.
 
     Parameters
     ----------
@@ -260,6 +265,9 @@ class Stepper:
         self.t1 = t1
         self.flow_velocity = flow_velocity
         self.work = Workspace.for_mesh(mesh)
+        # A term that answers the step implicitly (vertex.implicit_gas): it corrects the
+        # velocities once dt is known, and its stiffness leaves out what it solves for.
+        self.implicit = next((t for t in self.terms if hasattr(t, "correct_velocities")), None)
         # The refractory rule's memory of new edges (None: the paper's rule keeps none).
         self.new_edges = NewEdges() if t1 is not None and t1.rule == "refractory" else None
 
@@ -291,6 +299,14 @@ class Stepper:
         if self.flow_velocity is not None:
             kernels.drive_line(line_vertices, self.flow_velocity, work.velocity, work.mobility)
         dt, v_max = self.rule.choose(work)
+        if self.implicit is not None:
+            dt, v_max = self.implicit.correct_velocities(
+                mesh,
+                work,
+                dt,
+                self.rule.max_displacement * self.rule.displacement_scale,
+                fixed=self.rule.fixed_dt is not None,
+            )
         info = StepInfo(dt, v_max)
         if self.t1 is not None:
             count = kernels.short_edges(
@@ -464,7 +480,9 @@ def relax(
     (1) the dynamics uses linear friction (the power law's v ~ F^(3/2) makes the approach to
     equilibrium arbitrarily slow) with the stable step rule and T1s when ``t1`` is given (by the
     paper's rule, whatever ``t1.rule``), until max |F| < ``coarse_tolerance`` (the large bubble's
-    inflation needs these T1s); (2) L-BFGS on E then polishes to ``tolerance`` at fixed topology.
+    inflation needs these T1s; with an implicit gas term down to at most
+    :data:`IMPLICIT_COARSE_TOLERANCE`); (2) L-BFGS on E then polishes to ``tolerance`` at fixed
+    topology.
     If the polished foam has an edge shorter than epsilon, a T1 is done and both stages repeat.
 
     Parameters
@@ -476,6 +494,11 @@ def relax(
     """
     if not tolerance > 0:
         raise ValueError(f"tolerance = {tolerance!r} is not allowed: must be > 0")
+    if any(hasattr(term, "correct_velocities") for term in terms):
+        # An implicit gas (vertex.implicit_gas): the dynamics is not bound by the gas stiffness
+        # but L-BFGS is (the energy's Hessian holds it): 1e-2 left quick at P0 = 1e5 Pa to 35 s
+        # of L-BFGS, unconverged; 1e-5 converged in 2 s (1859 steps).
+        coarse_tolerance = min(coarse_tolerance, IMPLICIT_COARSE_TOLERANCE)
     base = friction or PlateFriction()
     linear = PlateFriction(1.0, base.coefficient, base.min_length)
     if t1 is not None and t1.rule != "paper":

@@ -16,7 +16,6 @@ import numpy as np
 import pandas as pd
 
 from vertex import (
-    GasPressure,
     LineTension,
     Mesh,
     PlateFriction,
@@ -29,6 +28,7 @@ from vertex import (
 from vertex.flip_backs import FLIP_BACK_WINDOW, find_flip_backs, most_flips_of_one_edge
 from vertex.flow import line_mean_x
 from vertex.geometry import bubble_polygons, face_first_half_edges, half_edge_vectors
+from vertex.implicit_gas import gas_term
 
 from ..analysis import net_t1s
 from ..foam.network import FoamNetwork
@@ -99,7 +99,8 @@ def run_vertex(
     if scene.has("effects.tension"):
         terms.append(LineTension(1.0))
     if scene.has("effects.pressure"):
-        terms.append(GasPressure(units.gas_modulus(scene["effects.pressure.reference_pressure"])))
+        gas_modulus = units.gas_modulus(scene["effects.pressure.reference_pressure"])
+        terms.append(gas_term(gas_modulus, scene["effects.pressure.scheme"]))
     min_length = _get(scene, "effects.friction", "min_length", FRICTION)
     if scene.has("effects.friction"):
         friction = PlateFriction(scene["effects.friction.exponent"], 1.0, min_length)
@@ -178,6 +179,9 @@ def run_vertex(
             "capillary_number": units.capillary_number(v0_si),
             "v0_reduced": v0,
             "gas_modulus": terms[-1].gas_modulus if scene.has("effects.pressure") else None,
+            "pressure_scheme": (
+                scene["effects.pressure.scheme"] if scene.has("effects.pressure") else None
+            ),
             "dt_reduced": {"min": state.dt_min, "mean": dt_mean, "max": state.dt_max},
             "dt_seconds": {
                 "min": state.dt_min * units.time,

@@ -95,6 +95,15 @@ PRESSURE = {
         "(larger is closer to the incompressible bubbles of the experiment)",
         role="accuracy",
     ),
+    "scheme": Key(
+        "str",
+        "explicit",
+        choices=("explicit", "implicit"),
+        doc="vertex: explicit (the paper's step, dt bound by the gas stiffness ~ 1/P0) or "
+        "implicit (the pressure answers the step's area change, one sparse solve per step; dt "
+        "no longer depends on P0: vertex/implicit_gas.py); Potts: ignored",
+        role="accuracy",
+    ),
 }
 
 FRICTION = {
