@@ -32,6 +32,12 @@ dt_max bounds the step when the foam is at rest (mu -> 0 with the power law).
 
 Driven vertices of L have mobility zero (their velocity is imposed) and do not limit dt except
 through the cap.
+
+The gas term's rank-one part (~ h P0) is what makes stiff gases expensive (dt ~ 1/P0). With
+``effects.pressure.scheme = "implicit"`` (:mod:`vertex.implicit_gas`) that part is solved for
+instead: the term leaves it out of K, so dt is set by the tension, the non-stiff gas coupling
+and the cap, and the term replaces the explicit velocities by the implicit ones (one sparse
+solve) before the T1 scan and the move.
 """
 
 from __future__ import annotations

@@ -92,7 +92,8 @@ PRESSURE = {
         low_open=True,
         units="Pa",
         doc="P0 of P_k = P0 A_k0 / A_k; lowered from 1e5 Pa for stability, as in the paper "
-        "(larger is closer to the incompressible bubbles of the experiment)",
+        "(larger is closer to the incompressible bubbles of the experiment; with scheme = "
+        "implicit the vertex step's cost no longer grows with it)",
         role="accuracy",
     ),
     "scheme": Key(
