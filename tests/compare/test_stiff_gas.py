@@ -15,7 +15,9 @@ below the migration signal of a catalogue window (0.125 v0).
 (b) At P0 = 1e5 Pa the areas follow the ideal gas: the box holds sum(A0) compressed by
 c = box / sum(A0) (the LB's inflation raised sum(A0) from 96 to 102), and each bubble departs
 from c A0 by -(P_k - P_mean) / P_mean, the Laplace pressure over P0. The Laplace pressures
-barely depend on P0, so that departure is 100x smaller at 1e5 Pa than at 1000 Pa.
+barely depend on P0, so that departure is 100x smaller at 1e5 Pa than at 1000 Pa (measured, the
+largest over the bubbles and 30 samples of 1.5 flow lengths: 2.05e-2 and 2.45e-4, 84x; the two
+foams' T1s differ, hence the 30 % allowed).
 """
 
 import numpy as np
