@@ -121,7 +121,11 @@ def mobility_matrix(force, velocity, mobility, out) -> None:
 
 @njit(cache=True)
 def _pattern(vertex_half_edges, half_edge_face, n_faces, indptr, indices):
-    """CSR pattern (sorted columns) of the bubbles sharing a vertex; returns nnz."""
+    """CSR pattern (sorted columns) of the bubbles sharing a vertex; returns nnz.
+
+    Rebuilt every step (T1s change it) into small scratch arrays allocated here: O(V), a few
+    microseconds, against a solve of tens.
+    """
     n_vertices = vertex_half_edges.shape[0]
     # Count the distinct neighbours of every bubble with a marker, then fill, then sort rows.
     marker = np.full(n_faces, -1, dtype=np.int64)

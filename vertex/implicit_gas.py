@@ -139,7 +139,7 @@ class ImplicitGasPressure(GasPressure):
         )
 
     def solve(self, mesh: Mesh, work: Workspace, dt: float) -> np.ndarray:
-        """dP (F,) [gamma / sqrt(A)] of the step dt; ``work.velocity`` must hold v^n."""
+        """dP (F,) [gamma / sqrt(A)] of the step dt, from v^n and M in the buffers."""
         b = self._buffers(mesh)
         nnz = gas_kernels.assemble(
             mesh.vertex_half_edges,

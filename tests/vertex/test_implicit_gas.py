@@ -167,3 +167,24 @@ def test_t1_settings_still_apply_with_the_implicit_gas():
         flips += sum(not r.refused for r in info.t1_records)
         assert np.all(stepper.work.areas > 0)
     assert flips >= 1
+
+
+def test_conjugate_gradient_kernel_equals_a_dense_solve_and_says_when_it_stops_short():
+    rng = np.random.default_rng(4)
+    n = 40
+    dense = rng.normal(size=(n, n)) * (rng.random((n, n)) < 0.1)
+    dense = dense @ dense.T + np.diag(rng.uniform(0.01, 1.0, n))  # SPD, sparse-ish
+    rows, cols = np.nonzero(dense)
+    indptr = np.searchsorted(rows, np.arange(n + 1)).astype(np.int64)
+    rhs = rng.normal(size=n)
+    x, scratch = np.zeros(n), np.zeros((5, n))
+    iterations, residual = gas_kernels.conjugate_gradient(
+        indptr, cols.astype(np.int64), dense[rows, cols], rhs, x, 1e-12, 2 * n, scratch
+    )
+    assert 0 < iterations <= 2 * n and residual < 1e-12
+    exact = np.linalg.solve(dense, rhs)
+    assert np.abs(x - exact).max() < 1e-8 * np.abs(exact).max()
+    iterations, residual = gas_kernels.conjugate_gradient(
+        indptr, cols.astype(np.int64), dense[rows, cols], rhs, x, 1e-12, 2, scratch
+    )
+    assert iterations == -1 and residual > 1e-12
