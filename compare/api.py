@@ -11,6 +11,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -55,6 +56,12 @@ class RunStoppedError(RuntimeError):
 # P0 = 100 Pa), both `default`, and 63 % (Potts at 1 pixel/MCS) off. 10 % lies between.
 FLUX_TOLERANCE = 0.10
 FLUX_NOISE_ERRORS = 3.0
+# A vertex relaxation that ran out of steps still counts as relaxed when its largest residual
+# force is below this [gamma h]: the foams of 48 x 28 and 72 x 42 (P0 scaled with the box) stop
+# at 1.6e-9 .. 1.9e-8, a round-off floor above the default tolerance of 1e-9, while the flow's
+# friction forces are ~ lambda Ca^(2/3) ~ 0.07 gamma h at 0.015 m/s, 5 orders above; a foam that
+# did not relax (jitter 0.05, docs/physics-findings.md item 16) stopped at 0.25 gamma h.
+RELAXED_ENOUGH = 1e-6
 _BLOCKS = 8
 
 
@@ -91,7 +98,11 @@ def validity(model_run: ModelRun, stats: WindowStats) -> tuple[str, str]:
     extra = model_run.summary_extra
     time_unit = model_run.units.get("time", "")
     relax = extra.get("relax")
-    if isinstance(relax, dict) and relax.get("converged") is False:
+    if (
+        isinstance(relax, dict)
+        and relax.get("converged") is False
+        and not relax.get("residual_force_gamma_h", math.inf) <= RELAXED_ENOUGH
+    ):
         return "invalid", (
             f"the foam did not relax before the flow (max |F| = "
             f"{relax.get('residual_force_gamma_h', float('nan')):.3g} gamma h after "

@@ -16,7 +16,7 @@ import pytest
 
 import compare
 from compare.analysis import measure_window
-from compare.api import FLUX_TOLERANCE, validity
+from compare.api import FLUX_TOLERANCE, RELAXED_ENOUGH, validity
 from compare.result import ModelRun, empty_t1_table
 
 
@@ -72,6 +72,22 @@ def test_a_large_bubble_frozen_while_the_foam_flows_is_invalid():
     run.trajectory["lb_area"] = 7.0
     verdict, reason = _verdict(run)
     assert verdict == "invalid" and "never moved" in reason
+
+
+@pytest.mark.parametrize(
+    ("residual", "valid"),
+    [(0.25, False), (1e-3, False), (5e-9, True), (0.5 * RELAXED_ENOUGH, True)],
+)
+def test_a_foam_that_did_not_relax_is_invalid_unless_its_residual_is_negligible(residual, valid):
+    """A relaxation that ran out of steps: at 0.25 gamma h (a jittered foam that did not relax,
+    physics-findings item 16) the run is no evidence; at 5e-9 gamma h (the round-off floor of
+    the 48 x 28 box, 5 orders below the flow's friction forces) it is."""
+    v0 = 0.1
+    run = _synthetic(np.full(200, v0), v0, lb_x=v0 * np.arange(200.0))
+    run.summary_extra["relax"] = {"converged": False, "residual_force_gamma_h": residual}
+    verdict, reason = _verdict(run)
+    assert (verdict != "invalid") == valid
+    assert valid or "did not relax" in reason
 
 
 def test_a_vertex_network_that_broke_is_invalid_not_plug_flow():
