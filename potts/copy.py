@@ -123,21 +123,28 @@ def apply_copy(arrays, tables, y, x, old, new):
     area[old] -= 1
     area[new] += 1
     centre = (y + HALO) * padded_width + x + HALO
+    # A neighbour holding old or new changes the perimeters of old and new only: with c_old and
+    # c_new such neighbours among n, old's unlike pairs go from n - c_old to c_old (its own
+    # pairs and theirs) and new's from c_new to n - c_new. Counting in registers replaces 4n
+    # read-modify-writes of the perimeters, a chain of store-to-load waits (~50 ns at order 4).
+    same_as_old = 0
+    same_as_new = 0
     for j in range(stencil_offsets.size):
         label = padded[centre + stencil_offsets[j]]
-        if label != old:
-            perimeter[old] -= 1
-            perimeter[label] -= 1
-        if label != new:
-            perimeter[new] += 1
-            perimeter[label] += 1
+        same_as_old += label == old
+        same_as_new += label == new
+    n_neighbours = stencil_offsets.size
+    perimeter[old] += 2 * same_as_old - n_neighbours
+    perimeter[new] += n_neighbours - 2 * same_as_new
     labels[y, x] = new
     _write_label(padded, padded_width, ny, nx, y, x, new)
     count_here = 0
     for j in range(8):
         label = padded[centre + ring_offsets[j]]
         count_here += int(label != new)
-        change = int(label != new) - int(label != old)
+        # Only a ring neighbour holding old (now one more unlike neighbour) or new (one fewer)
+        # changes its count.
+        change = int(label == old) - int(label == new)
         if change != 0:
             ring_y = wrap_y[y + ring_dy[j] + HALO]
             ring_x = wrap_x[x + ring_dx[j] + HALO]

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .lattice import RING, Lattice, pad_labels
+from .lattice import HALO, RING, Lattice, pad_labels
 
 
 def nearest_image(coordinate: np.ndarray, reference: np.ndarray, period: int) -> np.ndarray:
@@ -27,7 +27,9 @@ class PottsState:
     Attributes
     ----------
     labels : ndarray of int32, shape (ny, nx)
-        Bubble label of each site, ``0 .. n_bubbles - 1``.
+        Bubble label of each site, ``0 .. n_bubbles - 1``: a view of the interior of
+        ``padded_labels`` (not a separate array: 4 bytes per site saved), so a write to it is a
+        write to the padded copy's interior, and its border follows at :meth:`repad`.
     area : ndarray of int64, shape (n_bubbles,)
         Sites per bubble [pixel].
     perimeter : ndarray of int64, shape (n_bubbles,)
@@ -59,8 +61,8 @@ class PottsState:
     padded_labels : ndarray of int32, shape ((ny + 6) * (nx + 6),)
         The labels with their periodic border, flat (:func:`potts.lattice.pad_labels`): what the
         kernels read. Built from ``labels`` when not given, kept equal by every copy kernel,
-        never saved (rebuilt on load). Code that writes ``labels`` directly must rebuild it
-        (:meth:`repad`).
+        never saved (rebuilt on load). Code that writes ``labels`` directly must rebuild its
+        border (:meth:`repad`).
     """
 
     labels: np.ndarray
@@ -82,8 +84,27 @@ class PottsState:
             self.repad()
 
     def repad(self) -> None:
-        """Rebuild ``padded_labels`` from ``labels``."""
+        """Rebuild ``padded_labels`` from ``labels``, and make ``labels`` its interior view."""
+        ny, nx = np.shape(self.labels)
         self.padded_labels = pad_labels(self.labels)
+        self.labels = self.padded_labels.reshape(ny + 2 * HALO, nx + 2 * HALO)[
+            HALO : HALO + ny, HALO : HALO + nx
+        ]
+
+    def memory_bytes(self) -> int:
+        """Bytes of every array the state holds, a buffer shared by views counted once [byte].
+
+        Per site: the padded labels (4 (1 + 2 HALO / n)^2: ``labels`` is their view), the
+        unlike count (1), the boundary set (4 per slot, n_tiles x tile capacity slots, N when
+        the tiles divide the lattice) and the positions in it (4); per bubble: area, perimeter,
+        two centroid sums (8 each).
+        """
+        buffers = {}
+        for name in (*_ARRAYS, "padded_labels"):
+            array = getattr(self, name)
+            base = array if array.base is None else array.base
+            buffers[id(base)] = base.nbytes
+        return int(sum(buffers.values()))
 
     def kernel_arrays(self) -> tuple:
         """The arrays every copy kernel updates, as one tuple (see ``potts.copy.apply_copy``).
