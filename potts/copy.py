@@ -102,17 +102,37 @@ def _set_membership(boundary_sites, position_in_set, tile_count, capacity, site,
 def apply_copy(arrays, tables, y, x, old, new):
     """Copy ``new`` into site (y, x) (holding ``old``) and update every cache, in place.
 
-    ``arrays`` is :meth:`PottsState.kernel_arrays`, ``tables`` :meth:`Lattice.tables`.
-
-    Called, not inlined, from the sweep: it runs for accepted copies only (a few % of the
-    attempts), and numba 0.68 miscompiled it when inlined (``inline="always"``) with the two
-    tuples as arguments: a site's unlike count came out stale after some copies
-    (tests/potts/test_sweep.py checks every cache after long runs).
+    ``arrays`` is :meth:`PottsState.kernel_arrays`, ``tables`` :meth:`Lattice.tables`: the
+    entry point for code that makes a few copies (the channel's inlet). The sweep calls
+    :func:`copy_site` with the arrays it has already taken out of the tuples.
     """
     (labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position,
      tile_count) = arrays  # fmt: skip
     (padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx, tile_of_row,
      tile_of_column, capacity) = tables  # fmt: skip
+    copy_site(
+        labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position,
+        tile_count, padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy,
+        ring_dx, tile_of_row, tile_of_column, capacity, y, x, old, new,
+    )  # fmt: skip
+
+
+@njit(cache=True, _nrt=False)
+def copy_site(
+    labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position,
+    tile_count, padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx,
+    tile_of_row, tile_of_column, capacity, y, x, old, new,
+):  # fmt: skip
+    """:func:`apply_copy` on the arrays themselves (the fields of its two tuples, in order).
+
+    Called, not inlined, from the sweep: it runs for accepted copies only (a few % of the
+    attempts), and numba 0.68 miscompiled the copy when inlined (``inline="always"``) with the
+    two tuples as arguments: a site's unlike count came out stale after some copies
+    (tests/potts/test_sweep.py checks every cache after long runs). It takes the arrays one by
+    one because a function that unpacks a tuple of arrays takes a reference to each (an atomic
+    increment and decrement of its refcount, ~40 for the two tuples): that made a copy cost
+    ~600 ns, several times its own work (issue 13).
+    """
     ny, nx = labels.shape
     # Each bubble receives or loses the site at the image nearest to its own centroid.
     for bubble, sign in ((old, -1.0), (new, 1.0)):

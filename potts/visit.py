@@ -44,7 +44,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .copy import apply_copy, keeps_bubbles_connected
+from .copy import copy_site, keeps_bubbles_connected
 from .draws import stream_uniform
 from .lattice import HALO
 from .prefetch import prefetch
@@ -103,9 +103,54 @@ def visit(
     the visit uses draw ``first_draw + i`` of the stream. Returns ``(clock, attempts,
     accepted)``, the attempts of this visit.
     """
+    # The draws of the next LOOKAHEAD attempts (allocated here: the attempt loop runs without
+    # the runtime's reference counts, which cannot allocate).
+    upcoming = np.empty(LOOKAHEAD)
+    return attempt_loop(
+        arrays,
+        tables,
+        tile,
+        clock,
+        limit,
+        first_draw,
+        max_attempts,
+        temperature,
+        key,
+        row_hints,
+        boundary_sampling,
+        connectivity,
+        params,
+        upcoming,
+    )
+
+
+@njit(cache=True, _nrt=False)
+def attempt_loop(
+    arrays,
+    tables,
+    tile,
+    clock,
+    limit,
+    first_draw,
+    max_attempts,
+    temperature,
+    key,
+    row_hints,
+    boundary_sampling,
+    connectivity,
+    params,
+    upcoming,
+):
+    """The attempts of :func:`visit`; ``upcoming`` its scratch ring of LOOKAHEAD draws.
+
+    Compiled without numba's reference counting (``_nrt=False``): it only reads and writes
+    arrays it is given, and every array taken out of a tuple otherwise costs an atomic
+    increment and decrement of its count, in the loop too (issue 13: 1.6x with the copy).
+    """
     (labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position,
      tile_count) = arrays  # fmt: skip
-    padded_width, ring_offsets, capacity = tables[0], tables[2], tables[9]
+    (padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx, tile_of_row,
+     tile_of_column, capacity) = tables  # fmt: skip
     ny, nx = labels.shape
     n_sites = ny * nx
     inverse_nx = 1.0 / nx
@@ -113,7 +158,6 @@ def visit(
     mask = LOOKAHEAD - 1
     # The draws of the next LOOKAHEAD attempts, and their data requested (hints only: a hint
     # never changes a result, and the set may change before the attempt comes).
-    upcoming = np.empty(LOOKAHEAD)
     for ahead in range(LOOKAHEAD):
         upcoming[ahead] = stream_uniform(key, first_draw + ahead)
     n_boundary = tile_count[tile]
@@ -188,7 +232,11 @@ def visit(
             padded, ring_offsets, centre, old, new
         ):
             continue
-        apply_copy(arrays, tables, y, x, old, new)
+        copy_site(
+            labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites,
+            position, tile_count, padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x,
+            ring_dy, ring_dx, tile_of_row, tile_of_column, capacity, y, x, old, new,
+        )  # fmt: skip
         n_boundary = tile_count[tile]
         accepted += 1
     return clock, attempts, accepted
