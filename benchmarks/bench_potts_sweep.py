@@ -4,6 +4,11 @@ Run from the repository root::
 
     .venv/bin/python benchmarks/bench_potts_sweep.py          # 256^2, 1024^2, 4096^2
     .venv/bin/python benchmarks/bench_potts_sweep.py --quick  # 256^2 and 1024^2 only
+    .venv/bin/python benchmarks/bench_potts_sweep.py --json   # issue 13's figures, as JSON
+
+``--json`` prints the figures of :func:`potts_limits.potts_figures` instead (attempts/s in cache,
+ms per MCS at 1024^2 order 2, bytes per site, bandwidth, latency, the fractions of the limits
+and the ratios to the kernel before issue 13): see ``benchmarks/potts_limits.py``.
 
 What is measured
 ----------------
@@ -151,7 +156,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="skip the 4096^2 lattice")
     parser.add_argument("--rounds", type=int, default=4, help="timed chunks per case")
+    parser.add_argument("--json", action="store_true", help="issue 13's figures as JSON")
     args = parser.parse_args()
+    if args.json:
+        import json
+
+        from potts_limits import potts_figures
+
+        print(json.dumps({"machine": machine(), **potts_figures(max(args.rounds, 5))}, indent=1))
+        return
     print(f"machine: {machine()}")
     print(f"python {platform.python_version()}, numpy {np.__version__}")
     full = ("boundary", "area", "drive")

@@ -79,6 +79,11 @@ def build_parser() -> argparse.ArgumentParser:
     add_sweep_arguments(threshold)
     bench = commands.add_parser("bench", help="run the benchmarks in benchmarks/ (source tree)")
     bench.add_argument("--quick", action="store_true", help="small sizes only")
+    bench.add_argument(
+        "--json",
+        action="store_true",
+        help="one JSON object of every figure, by benchmark (those that print JSON: --json)",
+    )
     bench.add_argument("names", nargs="*", help="benchmark names (default: all), e.g. vertex_step")
     scenes = commands.add_parser("scenes", help="list the built-in scenes")
     scenes.add_argument(
@@ -482,11 +487,38 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 f"benchmark {name!r} is not allowed: expected one of {', '.join(known)}"
             )
     chosen = [known[n] for n in args.names] if args.names else scripts
+    if args.json:
+        return _bench_json(chosen, args.quick)
     status = 0
     for script in chosen:
         print(f"== {script.name}", flush=True)
         command = [sys.executable, str(script)] + (["--quick"] if args.quick else [])
         status = max(status, subprocess.call(command))
+    return status
+
+
+def _bench_json(scripts: list[Path], quick: bool) -> int:
+    """``foam bench --json``: run each script with ``--json`` and print one object of their
+    outputs, keyed by benchmark name; a script without a ``--json`` option is listed as skipped."""
+    import json
+    import subprocess
+
+    figures: dict = {}
+    status = 0
+    for script in scripts:
+        name = script.stem.removeprefix("bench_")
+        if '"--json"' not in script.read_text():
+            figures[name] = {"skipped": "this benchmark has no --json output"}
+            continue
+        command = [sys.executable, str(script), "--json"] + (["--quick"] if quick else [])
+        done = subprocess.run(command, capture_output=True, text=True)
+        status = max(status, done.returncode)
+        try:
+            figures[name] = json.loads(done.stdout)
+        except json.JSONDecodeError:
+            figures[name] = {"error": done.stderr.strip().splitlines()[-1:] or ["no output"]}
+            status = max(status, 1)
+    print(json.dumps(figures, indent=1))
     return status
 
 

@@ -1,0 +1,264 @@
+"""The Potts attempt against the machine's limits (issue 13): the figures of ``foam bench --json``.
+
+One run measures, interleaved, best chunk of several rounds:
+
+* the attempt rate in cache: boundary attempts/s at 256^2, neighbour order 4, boundary + area +
+  drive, connectivity on, T = 1, brick foam of 100-pixel bubbles;
+* ms per MCS on the 1024^2 torus of 100-pixel brick bubbles at order 2 (the same terms), untiled
+  and in 256^2 tiles, against Artistoo's 141 ms per MCS measured on this machine (issue 13);
+* each of them for the kernel of :data:`BASELINE_COMMIT` too (the package as it was, extracted
+  with ``git archive``), so a speed-up is a ratio measured in the same run on the same core;
+* bytes per lattice site: every array the state holds, a buffer shared by views counted once;
+* the machine: memory bandwidth (a streaming numba read of 512 MB) and latency (a pointer chase
+  through a random cycle, in a 1 MB array, which stays in the core's L2, and in a 512 MB one).
+
+Timing: process CPU time of each chunk (the machine may be shared: wall time would measure the
+other tenants too) and wall time beside it.
+
+Bytes and operations per attempt (the model the fractions use; ``q`` the measured share of
+attempts whose source label differs from the target's, ``a`` the share of copies, ``n`` the
+stencil's neighbours, ``r`` its rows):
+
+* every attempt: one SplitMix64 draw (2 multiplies, 3 xor-shifts, ~12 integer operations), one
+  boundary-set entry (4 B), two labels (8 B), the clock (1 division): 3 random cache lines, a
+  chain of 2 dependent loads (entry, then labels);
+* a non-null attempt (q): the stencil, 2n label compares over r rows (r - 1 more lines), area,
+  target area, centroid sum and force of both bubbles (8 loads, 8 lines where the bubbles do not
+  fit in the cache), two float divisions, two floors, one exp: a chain of 3 (entry, label, area);
+* a copy (a): the connectivity ring (8 loads), the unlike counts of the ring (3 lines written),
+  the boundary set and positions (2-4 lines), the padded label and the per-bubble sums.
+
+So the lines from memory per attempt on a lattice that does not fit in the cache are
+``3 + q (r - 1) + 6 a`` (the per-bubble arrays, 40 B per bubble, stay in the 2 MB L2 up to
+~50 000 bubbles) and the dependent loads ``2 + q``. The bandwidth bound is bandwidth / (64 B x
+lines), the latency bound 1 / ((2 + q) x latency) (what a loop without look-ahead would reach).
+"""
+
+from __future__ import annotations
+
+import importlib
+import io
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+ROOT = Path(__file__).resolve().parents[1]
+# The kernel before issue 13's changes: the baseline every speed here is a ratio against.
+BASELINE_COMMIT = "ec7f731"
+ARTISTOO_MS_PER_MCS = 141.0  # 1024^2 brick foam, order 2 (Moore), measured here (issue 13)
+LINE = 64  # bytes per cache line
+
+
+def baseline_package(commit: str = BASELINE_COMMIT):
+    """The ``potts`` package of ``commit``, imported as ``potts_baseline`` (None without git)."""
+    try:
+        archive = subprocess.run(
+            ["git", "-C", str(ROOT), "archive", "--format=tar", commit, "potts"],
+            capture_output=True,
+            check=True,
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    folder = Path(tempfile.mkdtemp(prefix="potts_baseline_"))
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(folder, filter="data")
+    (folder / "potts").rename(folder / "potts_baseline")
+    sys.path.insert(0, str(folder))
+    return importlib.import_module("potts_baseline")
+
+
+def state_bytes(state) -> int:
+    """Bytes of every ndarray attribute of a Potts state, shared buffers counted once."""
+    buffers = {}
+    for value in vars(state).values():
+        if isinstance(value, np.ndarray):
+            base = value if value.base is None else value.base
+            buffers[id(base)] = base.nbytes
+    return int(sum(buffers.values()))
+
+
+def brick_foam(size: int, side: int = 10) -> np.ndarray:
+    """size x size labels of side x side bricks, alternate rows shifted by half a brick."""
+    yy, xx = np.mgrid[0:size, 0:size]
+    row = yy // side
+    column = ((xx + (row % 2) * (side // 2)) // side) % (size // side)
+    return (row * (size // side) + column).astype(np.int32)
+
+
+class Run:
+    """One sweep (package, size, order, tile) timed in chunks of ``chunk_attempts``."""
+
+    def __init__(self, package, size, order, tile_size=0, chunk_attempts=2_000_000, compiled=True):
+        self.lattice = package.lattice.Lattice(size, size, order, tile_size)
+        self.state = package.state.PottsState.from_labels(brick_foam(size), self.lattice)
+        target = self.state.area.astype(float)
+        terms = package.terms
+        self.sweep = package.sweep.Sweep(
+            self.lattice,
+            [
+                terms.BoundaryEnergy(self.lattice, 1.0),
+                terms.AreaConstraint(target, 1.0),
+                terms.CentreOfMassDrive(target, 0.05, size),
+            ],
+            1.0,
+            compiled=compiled,
+        )
+        self.rng = np.random.default_rng(1)
+        self.sweep.run(self.state, self.rng, min(chunk_attempts, 20_000) / self.state.n_boundary)
+        self.chunk = chunk_attempts / self.state.n_boundary  # MCS
+        self.cpu = self.wall = np.inf  # best seconds per attempt
+        self.cpu_mcs = self.wall_mcs = np.inf  # best seconds per MCS
+        self.attempts = self.copies = 0
+
+    def time_chunk(self) -> None:
+        start_cpu, start_wall = time.process_time(), time.perf_counter()
+        start_time = self.state.time
+        made, copies = self.sweep.run(self.state, self.rng, self.chunk)
+        cpu, wall = time.process_time() - start_cpu, time.perf_counter() - start_wall
+        mcs = self.state.time - start_time
+        self.cpu, self.wall = min(self.cpu, cpu / made), min(self.wall, wall / made)
+        self.cpu_mcs, self.wall_mcs = min(self.cpu_mcs, cpu / mcs), min(self.wall_mcs, wall / mcs)
+        self.attempts += made
+        self.copies += copies
+
+    def non_null_share(self) -> float:
+        """q: the share of attempts whose source differs from the target (mean unlike / 8)."""
+        counts = self.state.unlike_count.ravel()
+        return float(counts[counts > 0].mean() / 8)
+
+
+@njit(cache=True)
+def _stream(values):
+    total = 0
+    for k in range(values.size):
+        total += values[k]
+    return total
+
+
+@njit(cache=True)
+def _chase(successor, steps):
+    index = 0
+    for _ in range(steps):
+        index = successor[index]
+    return index
+
+
+def _cycle(n: int, rng: np.random.Generator) -> np.ndarray:
+    """A random single cycle through 0..n-1 (Sattolo): every load depends on the previous one."""
+    order = rng.permutation(n)
+    successor = np.empty(n, dtype=np.int64)
+    successor[order] = np.roll(order, -1)
+    return successor
+
+
+def machine_limits(rounds: int = 5) -> dict:
+    """Streaming read bandwidth [GB/s] and pointer-chase latency [ns], best of ``rounds``."""
+    values = np.ones(64 * 2**20, dtype=np.int64)  # 512 MB
+    small, large = _cycle(2**17, np.random.default_rng(2)), _cycle(2**26, np.random.default_rng(3))
+    _stream(values[:10]), _chase(small, 10)
+    bandwidth, l2, memory = 0.0, np.inf, np.inf
+    steps = 2_000_000
+    for _ in range(rounds):
+        start = time.process_time()
+        _stream(values)
+        bandwidth = max(bandwidth, values.nbytes / (time.process_time() - start) / 1e9)
+        for successor, name in ((small, "l2"), (large, "memory")):
+            start = time.process_time()
+            _chase(successor, steps)
+            latency = (time.process_time() - start) / steps * 1e9
+            l2, memory = (min(l2, latency), memory) if name == "l2" else (l2, min(memory, latency))
+    return {"bandwidth_GB_s": bandwidth, "latency_l2_ns": l2, "latency_memory_ns": memory}
+
+
+def potts_figures(rounds: int = 5) -> dict:
+    """Every issue-13 figure of the Potts engine from one run (see the module docstring)."""
+    import potts
+
+    baseline = baseline_package()
+    packages = {"new": potts} | ({"baseline": baseline} if baseline is not None else {})
+    cases = {
+        (name, label): Run(package, *config)
+        for name, package in packages.items()
+        for label, config in (
+            ("in_cache", (256, 4)),
+            ("1024_order2_untiled", (1024, 2, 0, 1_000_000)),
+            ("1024_order2_tiled", (1024, 2, 256, 1_000_000)),
+        )
+    }
+    reference = Run(potts, 256, 4, chunk_attempts=10_000, compiled=False)
+    for _ in range(rounds):
+        for case in cases.values():
+            case.time_chunk()
+    reference.time_chunk()
+    limits = machine_limits(rounds)
+    figures: dict = {
+        "conditions": (
+            "brick foam of 100-pixel bubbles, boundary + area + drive, connectivity on, T = 1, "
+            f"best of {rounds} interleaved chunks, process CPU time (wall beside it)"
+        ),
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "baseline_commit": BASELINE_COMMIT if baseline is not None else None,
+        "load_average": list(os.getloadavg()),
+        **limits,
+    }
+    fast = cases["new", "in_cache"]
+    figures["in_cache_256_order4"] = _rates(cases, "in_cache", figures) | {
+        "plain_python_attempts_per_s": 1 / reference.cpu,
+        "vs_plain_python": reference.cpu / fast.cpu,
+    }
+    for label in ("1024_order2_untiled", "1024_order2_tiled"):
+        figures[label] = _rates(cases, label, figures)
+    best = min(figures[k]["ms_per_mcs"] for k in ("1024_order2_untiled", "1024_order2_tiled"))
+    figures["ms_per_mcs_1024_order2"] = best
+    figures["vs_artistoo_141_ms"] = ARTISTOO_MS_PER_MCS / best
+    big = cases["new", "1024_order2_untiled"].state
+    figures["bytes_per_site"] = state_bytes(big) / big.labels.size
+    if baseline is not None:
+        old = cases["baseline", "1024_order2_untiled"].state
+        figures["baseline_bytes_per_site"] = state_bytes(old) / old.labels.size
+    figures["attempts_per_s"] = figures["in_cache_256_order4"]["attempts_per_s"]
+    return figures
+
+
+def _rates(cases: dict, label: str, limits: dict) -> dict:
+    """Rates of one configuration, its ratio to the baseline and its fractions of the limits."""
+    case = cases["new", label]
+    q = case.non_null_share()
+    a = case.copies / case.attempts
+    rows = 2 * int(np.abs(case.lattice.stencil[:, 0]).max()) + 1
+    lines = 3 + q * (rows - 1) + 6 * a
+    chain = 2 + q
+    in_cache = label == "in_cache"
+    latency = limits["latency_l2_ns"] if in_cache else limits["latency_memory_ns"]
+    rate = 1 / case.cpu
+    out = {
+        "attempts_per_s": rate,
+        "wall_attempts_per_s": 1 / case.wall,
+        "ms_per_mcs": case.cpu_mcs * 1e3,
+        "wall_ms_per_mcs": case.wall_mcs * 1e3,
+        "non_null_share": q,
+        "copy_share": a,
+        "lines_per_attempt": lines,
+        "bytes_per_attempt": LINE * lines,
+        "dependent_loads_per_attempt": chain,
+        "latency_bound_attempts_per_s": 1e9 / (chain * latency),
+        "fraction_of_latency_bound": rate * chain * latency * 1e-9,
+    }
+    if not in_cache:
+        bound = limits["bandwidth_GB_s"] * 1e9 / (LINE * lines)
+        out |= {"bandwidth_bound_attempts_per_s": bound, "fraction_of_bandwidth": rate / bound}
+    if ("baseline", label) in cases:
+        old = cases["baseline", label]
+        out |= {
+            "baseline_attempts_per_s": 1 / old.cpu,
+            "baseline_ms_per_mcs": old.cpu_mcs * 1e3,
+            "speedup_vs_baseline": old.cpu / case.cpu,
+        }
+    return out
