@@ -2,7 +2,7 @@
 the explicit step at P0 = 1000 Pa (the baseline), measured in the same process.
 
 Run by hand: ``.venv/bin/python benchmarks/bench_stiff_gas.py [--quick] [--explicit-stiff]
-[--json PATH]``. Each row is one whole vertex run of the quick scene through its adapter
+[--json]``. Each row is one whole vertex run of the quick scene through its adapter
 (relaxation, then the flow; the wall time of the relaxation alone is shown too), v0 = 0.03 m/s,
 10 flow lengths (3 with ``--quick``). ``--explicit-stiff`` adds the explicit step at 1e5 Pa (14
 minutes on a loaded 2-core machine: 7 million steps, the relaxation stopping at its 200 000-step
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import os
 import platform
 import time
@@ -78,15 +79,26 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="3 flow lengths instead of 10")
     parser.add_argument("--explicit-stiff", action="store_true", help="also explicit at 1e5 Pa")
-    parser.add_argument("--json", help="write the rows to this JSON file")
+    parser.add_argument(
+        "--json",
+        action="store_true",
+        help="one JSON object on stdout, the table on stderr (foam bench --json)",
+    )
     args = parser.parse_args()
+    table = sys.stderr if args.json else sys.stdout
     flow_lengths = 3.0 if args.quick else 10.0
     cases = CASES + (((1.0e5, "explicit"),) if args.explicit_stiff else ())
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load")
-    print(f"average {os.getloadavg()[0]:.1f} at the start")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load",
+        file=table,
+    )
+    print(f"average {os.getloadavg()[0]:.1f} at the start", file=table)
     run_case(1000.0, "implicit", 0.5)  # compile the kernels outside the timings
     rows = []
-    print("P0 [Pa]   scheme    wall [s]  relax [s]   steps  relax steps  (vLB-v0)/v0  ratio")
+    print(
+        "P0 [Pa]   scheme    wall [s]  relax [s]   steps  relax steps  (vLB-v0)/v0  ratio",
+        file=table,
+    )
     for p0, scheme in cases:
         row = run_case(p0, scheme, flow_lengths)
         row["cost_ratio"] = row["wall_s"] / (rows[0]["wall_s"] if rows else row["wall_s"])
@@ -95,12 +107,12 @@ def main() -> None:
             f"{p0:8.0f}  {scheme:8s}  {row['wall_s']:8.2f}  {row['relax_s']:9.2f}  "
             f"{row['steps']:7d}  {row['relax_steps']:11d}  {row['lb_relative_velocity']:+11.4f}  "
             f"{row['cost_ratio']:5.2f}",
+            file=table,
             flush=True,
         )
-    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+    print(f"load average {os.getloadavg()[0]:.1f} at the end", file=table)
     if args.json:
-        with open(args.json, "w") as out:
-            json.dump(rows, out, indent=1)
+        json.dump({"stiff_gas": rows}, sys.stdout, indent=1)
 
 
 if __name__ == "__main__":

@@ -35,6 +35,9 @@ What makes an attempt cheap
   the label rows around the site of attempt i + 8. The cache misses of several attempts then
   overlap instead of queueing (2.2x at 4096^2). A hint is not a load; the states are what they
   would be without it.
+* The loop and the copy it calls run without numba's reference counting (``_nrt=False``):
+  otherwise every array taken out of the state's tuples costs two atomic operations per copy
+  and per attempt (1.8-2.2x, the same states; ARCHITECTURE.md).
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .copy import apply_copy, keeps_bubbles_connected
+from .copy import copy_site, keeps_bubbles_connected
 from .draws import stream_uniform
 from .lattice import HALO
 from .prefetch import prefetch
@@ -103,9 +106,54 @@ def visit(
     the visit uses draw ``first_draw + i`` of the stream. Returns ``(clock, attempts,
     accepted)``, the attempts of this visit.
     """
+    # The draws of the next LOOKAHEAD attempts (allocated here: the attempt loop runs without
+    # the runtime's reference counts, which cannot allocate).
+    upcoming = np.empty(LOOKAHEAD)
+    return attempt_loop(
+        arrays,
+        tables,
+        tile,
+        clock,
+        limit,
+        first_draw,
+        max_attempts,
+        temperature,
+        key,
+        row_hints,
+        boundary_sampling,
+        connectivity,
+        params,
+        upcoming,
+    )
+
+
+@njit(cache=True, _nrt=False)
+def attempt_loop(
+    arrays,
+    tables,
+    tile,
+    clock,
+    limit,
+    first_draw,
+    max_attempts,
+    temperature,
+    key,
+    row_hints,
+    boundary_sampling,
+    connectivity,
+    params,
+    upcoming,
+):
+    """The attempts of :func:`visit`; ``upcoming`` its scratch ring of LOOKAHEAD draws.
+
+    Compiled without numba's reference counting (``_nrt=False``): it only reads and writes
+    arrays it is given, and every array taken out of a tuple otherwise costs an atomic
+    increment and decrement of its count, in the loop too (issue 13: 1.6x with the copy).
+    """
     (labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites, position,
      tile_count) = arrays  # fmt: skip
-    padded_width, ring_offsets, capacity = tables[0], tables[2], tables[9]
+    (padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x, ring_dy, ring_dx, tile_of_row,
+     tile_of_column, capacity) = tables  # fmt: skip
     ny, nx = labels.shape
     n_sites = ny * nx
     inverse_nx = 1.0 / nx
@@ -113,7 +161,6 @@ def visit(
     mask = LOOKAHEAD - 1
     # The draws of the next LOOKAHEAD attempts, and their data requested (hints only: a hint
     # never changes a result, and the set may change before the attempt comes).
-    upcoming = np.empty(LOOKAHEAD)
     for ahead in range(LOOKAHEAD):
         upcoming[ahead] = stream_uniform(key, first_draw + ahead)
     n_boundary = tile_count[tile]
@@ -188,7 +235,11 @@ def visit(
             padded, ring_offsets, centre, old, new
         ):
             continue
-        apply_copy(arrays, tables, y, x, old, new)
+        copy_site(
+            labels, padded, area, perimeter, sum_x, sum_y, unlike_count, boundary_sites,
+            position, tile_count, padded_width, stencil_offsets, ring_offsets, wrap_y, wrap_x,
+            ring_dy, ring_dx, tile_of_row, tile_of_column, capacity, y, x, old, new,
+        )  # fmt: skip
         n_boundary = tile_count[tile]
         accepted += 1
     return clock, attempts, accepted
