@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import os
 import platform
+import sys
 import time
 
 import compare.adapters.vertex as vertex_adapter
