@@ -87,9 +87,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_keys_command(commands)
     _add_accuracy_command(commands)
     study = commands.add_parser(
-        "study", help="long studies: box (threshold and velocity against box size)"
+        "study",
+        help="long studies: box (threshold and velocity against box size), size (against LB "
+        "size in boxes scaled with the LB), matched (vertex and Potts on matched physics)",
     )
-    study.add_argument("kind", choices=("box",), help="which study")
+    study.add_argument("kind", choices=("box", "size", "matched"), help="which study")
     _scene_args(study)
     study.add_argument("--model", choices=("vertex", "potts"), default="vertex")
     study.add_argument(
@@ -99,6 +101,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--fixed-pressure",
         action="store_true",
         help="keep P0 (default: scale it with the box length)",
+    )
+    study.add_argument(
+        "--area-ratios",
+        default="4,7,12,20,35,60,100",
+        help="size: LB areas in small-bubble areas, increasing",
+    )
+    study.add_argument(
+        "--box-per-diameter",
+        type=float,
+        default=None,
+        metavar="K",
+        help="size: box length in LB diameters (default: the scene's own)",
     )
     add_sweep_arguments(study)
     return parser
@@ -561,6 +575,61 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    if args.kind == "size":
+        return cmd_study_size(args)
+    if args.kind == "matched":
+        return cmd_study_matched(args)
+    return cmd_study_box(args)
+
+
+def cmd_study_size(args: argparse.Namespace) -> int:
+    """Threshold against LB size in boxes scaled with the LB (foam study size)."""
+    import shlex
+
+    from .outputs import atomic_directory
+    from .scene import load_scene
+    from .size_outputs import exponent_sentence, write_size_study
+    from .size_study import parse_area_ratios, scene_box_per_diameter, size_study, sized_scene
+
+    scene = load_scene(args.scene, _overrides(args))
+    ratios = parse_area_ratios(args.area_ratios)
+    k = args.box_per_diameter if args.box_per_diameter is not None else None
+    for ratio in ratios:  # bad sizes exit 2 before any run
+        sized_scene(scene, ratio, scene_box_per_diameter(scene) if k is None else k)
+    out = args.out or Path("results") / f"study-size-{Path(args.scene).stem}-{args.model}"
+    with atomic_directory(out, force=args.force) as work:
+        study = size_study(
+            scene, args.model, ratios, _sweep_options(args), k, not args.fixed_pressure
+        )
+        write_size_study(study, work, scene, args.model, "foam " + shlex.join(sys.argv[1:]))
+    columns = ["area_ratio", "size_ratio", "nx", "ny", "v_threshold", "relative_uncertainty"]
+    print(study.table[columns + ["lb_relative_velocity"]].to_string(index=False))
+    print(exponent_sentence(study))
+    print(f"{study.cpu_seconds:.0f} CPU s; {out}/size_scan.csv")
+    return 0
+
+
+def cmd_study_matched(args: argparse.Namespace) -> int:
+    """Vertex (alpha = 1 and the scene's) and Potts in reduced units (foam study matched)."""
+    import shlex
+
+    from .matched import matched_study
+    from .matched_outputs import matched_sentence, write_matched
+    from .outputs import atomic_directory
+    from .scene import load_scene
+
+    scene = load_scene(args.scene, _overrides(args))
+    out = args.out or Path("results") / f"study-matched-{Path(args.scene).stem}"
+    with atomic_directory(out, force=args.force) as work:
+        study = matched_study(scene, _sweep_options(args))
+        write_matched(study, work, scene, "foam " + shlex.join(sys.argv[1:]))
+    print(study.table.to_string(index=False))
+    print(matched_sentence(study))
+    print(f"{study.cpu_seconds:.0f} CPU s; {out}/matched.csv")
+    return 0
+
+
+def cmd_study_box(args: argparse.Namespace) -> int:
     import shlex
 
     from .outputs import atomic_directory, write_json

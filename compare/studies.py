@@ -30,7 +30,7 @@ from .experiments import (
 )
 from .scene import Scene, SceneError
 
-__all__ = ["BoxConvergence", "box_convergence", "parse_boxes"]
+__all__ = ["BoxConvergence", "box_convergence", "parse_boxes", "threshold_and_velocity"]
 
 Z_95 = 1.959963984540054
 
@@ -122,36 +122,17 @@ def box_convergence(
     rows = []
     for nx, ny in boxes:
         boxed = _boxed(scene, nx, ny, scale_pressure)
-        threshold = model_threshold(boxed, model, options)
-        row: dict[str, Any] = {
-            "nx": nx,
-            "ny": ny,
-            "bubbles": nx * ny,
-            "reference_pressure": boxed["effects.pressure.reference_pressure"]
-            if boxed.has("effects.pressure")
-            else math.nan,
-            "v_threshold": threshold.v_threshold,
-            "interval_low": threshold.interval[0] if threshold.measured else math.nan,
-            "interval_high": threshold.interval[1] if threshold.measured else math.nan,
-            "relative_uncertainty": threshold.relative_uncertainty
-            if threshold.measured
-            else math.nan,
-            "width_ratio": threshold.fit.width_ratio,
-            "lb_relative_velocity": math.nan,
-            "lb_relative_velocity_stderr": math.nan,
-            "runs": len(threshold.runs),
-            "cpu_seconds": _seconds(threshold.runs),
-            "note": threshold.reason,
-        }
-        if threshold.measured:
-            curve = velocity_curve(boxed, model, [2.0 * threshold.v_threshold], options)
-            point = curve.iloc[0]
-            row["lb_relative_velocity"] = float(point["lb_relative_velocity"] / point["v0"])
-            row["lb_relative_velocity_stderr"] = float(point["stderr"] / point["v0"])
-            seeds = boxed["compare.seeds_per_velocity"]
-            row["runs"] += seeds if seed_changes_the_foam(boxed) or model == "potts" else 1
-            row["cpu_seconds"] += float(point["wall_seconds"] or 0.0)
-        rows.append(row)
+        rows.append(
+            {
+                "nx": nx,
+                "ny": ny,
+                "bubbles": nx * ny,
+                "reference_pressure": boxed["effects.pressure.reference_pressure"]
+                if boxed.has("effects.pressure")
+                else math.nan,
+                **threshold_and_velocity(boxed, model, options),
+            }
+        )
     table = pd.DataFrame(rows)
     table = _steps(table)
     converged = table[table["converged"].astype(bool)]
@@ -164,6 +145,41 @@ def box_convergence(
         cpu_seconds=float(table["cpu_seconds"].sum()),
         wall_seconds=time.perf_counter() - start,
     )
+
+
+def threshold_and_velocity(scene: Scene, model: str, options: SweepOptions) -> dict[str, Any]:
+    """The threshold (its 95 % interval) and the LB relative velocity at 2 v_th on one scene.
+
+    Returns
+    -------
+    dict
+        ``v_threshold``, ``interval_low``, ``interval_high``, ``relative_uncertainty``,
+        ``width_ratio``, ``lb_relative_velocity`` and ``lb_relative_velocity_stderr``
+        ((v_LB - v0)/v0 at v0 = 2 v_th: ensemble mean and its scatter; NaN without a
+        threshold), ``runs``, ``cpu_seconds`` (the runs' own times), ``note`` (why no threshold).
+    """
+    threshold = model_threshold(scene, model, options)
+    row: dict[str, Any] = {
+        "v_threshold": threshold.v_threshold,
+        "interval_low": threshold.interval[0] if threshold.measured else math.nan,
+        "interval_high": threshold.interval[1] if threshold.measured else math.nan,
+        "relative_uncertainty": threshold.relative_uncertainty if threshold.measured else math.nan,
+        "width_ratio": threshold.fit.width_ratio,
+        "lb_relative_velocity": math.nan,
+        "lb_relative_velocity_stderr": math.nan,
+        "runs": len(threshold.runs),
+        "cpu_seconds": _seconds(threshold.runs),
+        "note": threshold.reason,
+    }
+    if threshold.measured:
+        curve = velocity_curve(scene, model, [2.0 * threshold.v_threshold], options)
+        point = curve.iloc[0]
+        row["lb_relative_velocity"] = float(point["lb_relative_velocity"] / point["v0"])
+        row["lb_relative_velocity_stderr"] = float(point["stderr"] / point["v0"])
+        seeds = scene["compare.seeds_per_velocity"]
+        row["runs"] += seeds if seed_changes_the_foam(scene) or model == "potts" else 1
+        row["cpu_seconds"] += float(point["wall_seconds"] or 0.0)
+    return row
 
 
 def _steps(table: pd.DataFrame) -> pd.DataFrame:

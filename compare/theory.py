@@ -50,6 +50,8 @@ __all__ = [
     "ThresholdLength",
     "threshold_capillary_number",
     "threshold_exponent",
+    "predicted_size_exponents",
+    "LINEAR_FRICTION_EXPONENT",
     "experimental_threshold_capillary_number",
     "EXPERIMENTAL_THRESHOLD_PREFACTOR",
     "EXPERIMENTAL_THRESHOLD_EXPONENT",
@@ -585,6 +587,56 @@ def threshold_exponent(alpha: float, geometric_length: ThresholdLength) -> float
             f"geometric_length = {geometric_length!r} is not allowed: expected a ThresholdLength"
         )
     return -(2.0 if geometric_length is ThresholdLength.BUBBLE else 1.0) / alpha
+
+
+LINEAR_FRICTION_EXPONENT = 1.0
+"""alpha of a friction linear in velocity (the Potts model's dissipation, the matched vertex)."""
+
+
+def predicted_size_exponents(alpha: float) -> dict[str, float]:
+    """The exponents of v_th against D/d that eq vth predicts, for L_geo = d and L_geo = D.
+
+    Derivation (section par_seuil). Below threshold the LB moves with the foam, so the force
+    on the internal system, eq drivingforce3 (the foam's viscous push ``eta(v0) v0 D^2 / d``
+    less the elastic response ``gamma h delta / d``), equals the viscous force of the films
+    around the LB, ``D eta(v0) v0`` (eq fvisc_loc): eq eq_delta, so for ``D >> d``
+
+    .. math:: \\delta \\simeq \\eta(v_0) v_0 D^2 / (\\gamma h).
+
+    The largest elastic stress, ``gamma delta / (d L_geo)``, reaches the yield stress
+    ``gamma / d`` at ``delta_max ~ L_geo``, which is eq etavth,
+    ``eta(v_th) v_th ~ gamma h L_geo / D^2``. With ``eta(v) v = gamma Ca^alpha`` (eq
+    fvisc_loc; the vertex model's ``lambda`` multiplies the right-hand side, eq Fv) this is eq
+    vth,
+
+    .. math:: Ca_{th} \\sim (h L_{geo} / D^2)^{1/\\alpha}.
+
+    At fixed h, d, gamma and eta_w (a size scan changes only D), ``v_th ~ Ca_th``:
+
+    - L_geo = d: ``v_th ~ D^(-2/alpha)``;
+    - L_geo = D: ``v_th ~ (D / D^2)^(1/alpha) = D^(-1/alpha)``;
+
+    and since d is fixed the same exponents hold for v_th against D/d. alpha = 2/3 (the vertex
+    model's ``v^(2/3)`` friction, eq Fv: ``eta(v) v = lambda gamma Ca^(2/3)``) gives -3 and
+    -1.5; alpha = 1 (linear friction) gives -2 and -1; the paper's alpha = 0.5 gives -4 and
+    -2 (its range "-1.5 to -4"; the experiment, Fig seuil_expe, -3.7). The argument holds for
+    D >> d only: at D/d of 1 to 6 the term ``D eta v0`` of eq eq_delta is not negligible
+    (:func:`threshold_exponent` is the same law for one L_geo).
+
+    Parameters
+    ----------
+    alpha : float
+        Friction exponent of ``eta(v) v ~ v^alpha``, > 0.
+
+    Returns
+    -------
+    dict
+        ``{"L_geo = d": -2/alpha, "L_geo = D": -1/alpha}`` [-].
+    """
+    return {
+        "L_geo = d": threshold_exponent(alpha, ThresholdLength.BUBBLE),
+        "L_geo = D": threshold_exponent(alpha, ThresholdLength.LARGE_BUBBLE),
+    }
 
 
 def experimental_threshold_capillary_number(gap: ArrayLike, lb_size: ArrayLike) -> NDArray:

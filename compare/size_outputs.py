@@ -1,0 +1,113 @@
+"""The size study's output folder: ``size_scan.csv``, ``size_scan.json``, ``size_scan.png``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .outputs import write_json
+from .scene import Scene
+from .size_study import SizeStudy
+
+__all__ = ["write_size_study", "exponent_sentence"]
+
+UNITS = {"vertex": "m/s", "potts": "pixel/MCS"}
+
+
+def exponent_sentence(study: SizeStudy) -> str:
+    """One line: the exponent with its interval and each prediction in sigmas, or the reason."""
+    fit = study.fit
+    if fit is None:
+        return f"no exponent: {study.reason}"
+    parts = [
+        f"v_th ~ (D/d)^p, p = {fit.exponent:.2f} (95 %: {fit.interval[0]:.2f} .. "
+        f"{fit.interval[1]:.2f}) from {fit.sizes} sizes over {fit.span:.2f}x, "
+        f"chi2/dof = {fit.chi2 / fit.dof:.2f} (p = {fit.p_value:.2g})"
+    ]
+    for name, against in study.predictions.items():
+        inside = "inside" if against["inside_95"] else "outside"
+        parts.append(
+            f"{name}: {against['predicted']:.2f} ({against['sigmas']:+.1f} sigma, {inside})"
+        )
+    if not fit.meets_acceptance:
+        parts.append("below the acceptance (>= 6 sizes over >= 5x): a small configuration")
+    return "; ".join(parts)
+
+
+def _draw(ax: Any, study: SizeStudy, model: str) -> None:
+    table = study.table
+    found = table[np.isfinite(table["v_threshold"].to_numpy(float))]
+    x = found["size_ratio"].to_numpy(float)
+    y = found["v_threshold"].to_numpy(float)
+    errors = np.vstack([y - found["interval_low"], found["interval_high"] - y])
+    ax.errorbar(x, y, yerr=errors, fmt="o", color="k", capsize=3, label=f"{model}: v_th (95 %)")
+    if len(x):
+        grid = np.geomspace(table["size_ratio"].min() * 0.9, table["size_ratio"].max() * 1.1, 50)
+        anchor_x, anchor_y = float(np.exp(np.mean(np.log(x)))), float(np.exp(np.mean(np.log(y))))
+        if study.fit is not None:
+            fit = study.fit
+            ax.plot(
+                grid,
+                fit.prefactor * grid**fit.exponent,
+                "k-",
+                label=f"fit p = {fit.exponent:.2f} ({fit.interval[0]:.2f} .. "
+                f"{fit.interval[1]:.2f})",
+            )
+        styles = iter(["--", ":", "-."])
+        for name, against in study.predictions.items():
+            if name.startswith("experiment"):
+                continue
+            slope = against["predicted"]
+            ax.plot(
+                grid,
+                anchor_y * (grid / anchor_x) ** slope,
+                next(styles, "--"),
+                color="tab:blue",
+                label=f"{name}: p = {slope:.2f}",
+            )
+    if "v_experiment" in table:
+        ax.plot(
+            table["size_ratio"],
+            table["v_experiment"],
+            "s-",
+            color="tab:red",
+            label="experiment 68 (h/D)^3.7 at the scene's h, D",
+        )
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("D/d")
+    ax.set_ylabel(f"v_th [{UNITS.get(model, '')}]")
+    ax.legend(fontsize=8)
+
+
+def write_size_study(
+    study: SizeStudy, folder: Path, scene: Scene, model: str, command: str
+) -> None:
+    """Write the CSV, the JSON (command, scene, CPU and wall seconds) and the figure."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    study.table.to_csv(folder / "size_scan.csv", index=False)
+    write_json(
+        folder / "size_scan.json",
+        {
+            "model": model,
+            "command": command,
+            "scene_hash": scene.content_hash(),
+            "seed": scene["foam.seed"],
+            "units": UNITS.get(model, ""),
+            "summary": exponent_sentence(study),
+            **study.to_dict(),
+            "scene": scene.to_dict(),
+        },
+    )
+    fig, ax = plt.subplots(figsize=(7, 5), dpi=110)
+    _draw(ax, study, model)
+    ax.set_title(f"{model}: threshold against LB size, box {study.box_per_diameter:.2f} D long")
+    fig.tight_layout()
+    fig.savefig(folder / "size_scan.png")
+    plt.close(fig)
