@@ -1,5 +1,6 @@
 """The size study (compare.size_study): the exponent's fit, its refusals, the scaled boxes."""
 
+import json
 import math
 
 import numpy as np
@@ -11,6 +12,7 @@ from compare.experiments import SweepOptions
 from compare.fitting import fit_power_law
 from compare.foam.hexagonal import hexagonal_box
 from compare.scene import SceneError, load_scene
+from compare.size_outputs import write_size_study
 from compare.threshold import RunEvidence
 
 from .test_studies import fake_curve
@@ -101,7 +103,7 @@ def fake_threshold(scene, model, velocities, options):
     return [RunEvidence(v, v > v_star, details={"wall_seconds": 1.0}) for v in velocities]
 
 
-def test_the_study_recovers_the_exponent_of_a_model_of_known_threshold(monkeypatch):
+def test_the_study_recovers_the_exponent_of_a_model_of_known_threshold(monkeypatch, tmp_path):
     """A fake model with v_th ~ (D/d)^-3 and a small box bias: the study's boxes grow with the
     LB, P0 with the box, and the exponent's interval holds -3 and excludes eq vth's L_geo = D
     (-1.5) and alpha = 1 predictions far away."""
@@ -126,6 +128,11 @@ def test_the_study_recovers_the_exponent_of_a_model_of_known_threshold(monkeypat
     assert not against["eq vth, L_geo = D, alpha = 0.667"]["inside_95"]
     assert table["lb_relative_velocity"].tolist() == pytest.approx([0.3] * 4)
     assert table["over_experiment"].notna().all()
+    write_size_study(study, tmp_path, scene, "vertex", "foam study size quick")
+    written = json.loads((tmp_path / "size_scan.json").read_text())
+    assert written["fit"]["exponent"] == pytest.approx(study.fit.exponent)
+    assert written["command"] == "foam study size quick" and written["cpu_seconds"] > 0
+    assert (tmp_path / "size_scan.png").stat().st_size > 0
 
 
 @pytest.mark.parametrize(
