@@ -114,6 +114,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="K",
         help="size: box length in LB diameters (default: the scene's own)",
     )
+    study.add_argument(
+        "--check-box",
+        type=float,
+        default=None,
+        metavar="F",
+        help="size: also measure the smallest and largest LB in a box F times longer",
+    )
     add_sweep_arguments(study)
     return parser
 
@@ -587,19 +594,27 @@ def cmd_study_size(args: argparse.Namespace) -> int:
     import shlex
 
     from .outputs import atomic_directory
-    from .scene import load_scene
+    from .scene import SceneError, load_scene
     from .size_outputs import exponent_sentence, write_size_study
     from .size_study import parse_area_ratios, scene_box_per_diameter, size_study, sized_scene
 
     scene = load_scene(args.scene, _overrides(args))
     ratios = parse_area_ratios(args.area_ratios)
     k = args.box_per_diameter if args.box_per_diameter is not None else None
+    if args.check_box is not None and not args.check_box > 1.0:
+        raise SceneError(f"--check-box = {args.check_box!r} is not allowed: expected > 1")
     for ratio in ratios:  # bad sizes exit 2 before any run
         sized_scene(scene, ratio, scene_box_per_diameter(scene) if k is None else k)
     out = args.out or Path("results") / f"study-size-{Path(args.scene).stem}-{args.model}"
     with atomic_directory(out, force=args.force) as work:
         study = size_study(
-            scene, args.model, ratios, _sweep_options(args), k, not args.fixed_pressure
+            scene,
+            args.model,
+            ratios,
+            _sweep_options(args),
+            k,
+            not args.fixed_pressure,
+            check_box=args.check_box,
         )
         write_size_study(study, work, scene, args.model, "foam " + shlex.join(sys.argv[1:]))
     columns = ["area_ratio", "size_ratio", "nx", "ny", "v_threshold", "relative_uncertainty"]

@@ -31,7 +31,7 @@ from .experiments import MIN_SIZE_SPAN_FOR_EXPONENT, MIN_SIZES_FOR_EXPONENT, Swe
 from .fitting import fit_power_law
 from .foam.hexagonal import hexagonal_box
 from .scene import Scene, SceneError
-from .studies import _boxed, threshold_and_velocity
+from .studies import _boxed, _steps, threshold_and_velocity
 
 __all__ = [
     "SizeExponent",
@@ -270,6 +270,10 @@ class SizeStudy:
         model's alpha, and the experiment's -3.7 (only ``predicted`` without a fit).
     alpha : float
     box_per_diameter : float
+    box_checks : list of dict
+        With ``check_box``: the smallest and the largest LB again in a box ``check_box`` times
+        longer, and the changes of v_th and of the relative velocity in sigmas of the combined
+        errors (below 1.96: the box is converged at this precision), as in ``foam study box``.
     cpu_seconds, wall_seconds : float
     """
 
@@ -279,6 +283,7 @@ class SizeStudy:
     alpha: float
     box_per_diameter: float
     predictions: dict[str, dict[str, Any]] = field(default_factory=dict)
+    box_checks: list[dict[str, Any]] = field(default_factory=list)
     cpu_seconds: float = 0.0
     wall_seconds: float = 0.0
 
@@ -289,6 +294,7 @@ class SizeStudy:
             "fit": self.fit.to_dict() if self.fit else None,
             "reason": self.reason,
             "predictions": self.predictions,
+            "box_checks": self.box_checks,
             "cpu_seconds": self.cpu_seconds,
             "wall_seconds": self.wall_seconds,
             "rows": self.table.replace({np.nan: None}).to_dict(orient="records"),
@@ -311,6 +317,7 @@ def size_study(
     options: SweepOptions,
     box_per_diameter: float | None = None,
     scale_pressure: bool = True,
+    check_box: float | None = None,
 ) -> SizeStudy:
     """Threshold and relative velocity at 2 v_th against LB size (see the module docstring).
 
@@ -326,6 +333,8 @@ def size_study(
         K = Lx / D; default: the scene's own.
     scale_pressure : bool
         Scale P0 with nx / scene's nx.
+    check_box : float, optional
+        Also measure the smallest and largest LB in boxes this factor longer (> 1).
     """
     start = time.perf_counter()
     k = scene_box_per_diameter(scene) if box_per_diameter is None else float(box_per_diameter)
@@ -362,13 +371,39 @@ def size_study(
         name: fit.against(value) if fit else {"predicted": value}
         for name, value in predicted.items()
     }
+    checks = []
+    if check_box is not None:
+        for i in sorted({0, len(area_ratios) - 1}):
+            longer = sized_scene(scene, area_ratios[i], k * check_box, scale_pressure)
+            checks.append(_box_check(table.iloc[i], longer, model, options))
     return SizeStudy(
+        box_checks=checks,
         table=table,
         fit=fit,
         reason=reason,
         alpha=alpha,
         box_per_diameter=k,
         predictions=predictions,
-        cpu_seconds=float(table["cpu_seconds"].sum()),
+        cpu_seconds=float(table["cpu_seconds"].sum()) + sum(c["cpu_seconds"] for c in checks),
         wall_seconds=time.perf_counter() - start,
     )
+
+
+def _box_check(row: pd.Series, longer: Scene, model: str, options: SweepOptions) -> dict[str, Any]:
+    """One LB in its study box and in a longer one: the step in sigmas (studies._steps)."""
+    measured = threshold_and_velocity(longer, model, options)
+    pair = pd.DataFrame([row[list(measured)].to_dict(), measured])
+    step = _steps(pair).iloc[0]
+    return {
+        "area_ratio": float(row["area_ratio"]),
+        "boxes": [[int(row["nx"]), int(row["ny"])], [longer["foam.nx"], longer["foam.ny"]]],
+        "v_threshold": [float(row["v_threshold"]), measured["v_threshold"]],
+        "lb_relative_velocity": [
+            float(row["lb_relative_velocity"]),
+            measured["lb_relative_velocity"],
+        ],
+        "threshold_step_sigma": float(step["threshold_step_sigma"]),
+        "velocity_step_sigma": float(step["velocity_step_sigma"]),
+        "converged": bool(step["converged"]),
+        "cpu_seconds": measured["cpu_seconds"],
+    }

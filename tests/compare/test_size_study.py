@@ -106,7 +106,7 @@ def fake_threshold(scene, model, velocities, options):
 def test_the_study_recovers_the_exponent_of_a_model_of_known_threshold(monkeypatch, tmp_path):
     """A fake model with v_th ~ (D/d)^-3 and a small box bias: the study's boxes grow with the
     LB, P0 with the box, and the exponent's interval holds -3 and excludes eq vth's L_geo = D
-    (-1.5) and alpha = 1 predictions far away."""
+    prediction (-1.5)."""
     monkeypatch.setattr(experiments, "classify_each", fake_threshold)
     monkeypatch.setattr(studies, "velocity_curve", fake_curve)
     scene = load_scene(
@@ -114,7 +114,9 @@ def test_the_study_recovers_the_exponent_of_a_model_of_known_threshold(monkeypat
         ["compare.relative_precision=0.03", "compare.max_runs=40", "compare.seeds_per_velocity=1"],
     )
     scene = scene.with_overrides(["foam.jitter=0.0"])
-    study = size_study.size_study(scene, "vertex", [4, 9, 18, 40], SweepOptions(workers=1), 3.5)
+    study = size_study.size_study(
+        scene, "vertex", [4, 9, 18, 40], SweepOptions(workers=1), 3.5, check_box=1.5
+    )
     table = study.table
     assert table["nx"].tolist() == [7, 11, 16, 23]
     assert table["reference_pressure"].tolist() == pytest.approx(
@@ -128,6 +130,12 @@ def test_the_study_recovers_the_exponent_of_a_model_of_known_threshold(monkeypat
     assert not against["eq vth, L_geo = D, alpha = 0.667"]["inside_95"]
     assert table["lb_relative_velocity"].tolist() == pytest.approx([0.3] * 4)
     assert table["over_experiment"].notna().all()
+    # The box check: the smallest and largest LB in boxes 1.5x longer move v_th by
+    # 0.1 (1/7 - 1/11) = 0.5 % and 0.1 (1/23 - 1/35) = 0.15 %, well within +-3 %: converged.
+    checks = study.box_checks
+    assert [c["area_ratio"] for c in checks] == [4.0, 40.0]
+    assert [c["boxes"][1][0] for c in checks] == [11, 35]
+    assert all(c["converged"] and c["threshold_step_sigma"] < 1.96 for c in checks)
     write_size_study(study, tmp_path, scene, "vertex", "foam study size quick")
     written = json.loads((tmp_path / "size_scan.json").read_text())
     assert written["fit"]["exponent"] == pytest.approx(study.fit.exponent)
