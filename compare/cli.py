@@ -628,12 +628,13 @@ def cmd_study_matched(args: argparse.Namespace) -> int:
     """Vertex (alpha = 1 and the scene's) and Potts in reduced units (foam study matched)."""
     import shlex
 
-    from .matched import matched_study
+    from .matched import check_matched_scene, matched_study
     from .matched_outputs import matched_sentence, write_matched
     from .outputs import atomic_directory
     from .scene import load_scene
 
     scene = load_scene(args.scene, _overrides(args))
+    check_matched_scene(scene)
     out = args.out or Path("results") / f"study-matched-{Path(args.scene).stem}"
     with atomic_directory(out, force=args.force) as work:
         study = matched_study(scene, _sweep_options(args))

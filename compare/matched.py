@@ -39,7 +39,7 @@ import pandas as pd
 from scipy import stats
 
 from .experiments import SweepOptions, _seconds, model_threshold, velocity_curve
-from .scene import Scene
+from .scene import Scene, SceneError
 from .threshold_search import MeasuredThreshold
 
 __all__ = [
@@ -48,6 +48,7 @@ __all__ = [
     "VelocityScale",
     "agreement",
     "calibration_scene",
+    "check_matched_scene",
     "matched_study",
     "relaxation_time",
     "velocity_scale",
@@ -308,8 +309,21 @@ def _row(variant: str, model: str, sized: Scene, scale: VelocityScale, th: Measu
     }
 
 
+def check_matched_scene(scene: Scene) -> None:
+    """Refuse a scene the matched study cannot run, naming the section (before any run)."""
+    for section, why in (
+        ("effects.friction", "the vertex friction law whose exponent is matched"),
+        ("effects.tension", "the tension that relaxes the calibration foam"),
+        ("large_bubble", "the LB whose threshold is compared"),
+        ("effects.flow", "the flow that drives the LB"),
+    ):
+        if not scene.has(section):
+            raise SceneError(f"{section} = off is not allowed in foam study matched: it is {why}")
+
+
 def matched_study(scene: Scene, options: SweepOptions) -> MatchedStudy:
     """Vertex at alpha = 1, vertex at the scene's alpha and Potts in reduced units."""
+    check_matched_scene(scene)
     start = time.perf_counter()
     rows, scenes, scales = [], {}, {}
     for variant, (model, sized) in _variants(scene).items():

@@ -146,8 +146,12 @@ def test_a_potts_threshold_twice_as_high_in_reduced_units_is_a_disagreement(monk
     assert "vertex, alpha = 0.667 vs potts" in study.agreements
 
 
-def test_bad_matched_input_exits_2_and_writes_nothing(tmp_path, capsys):
+@pytest.mark.parametrize(
+    ("setting", "named"),
+    [("foam.nx=1", "foam.nx"), ("effects.friction=off", "effects.friction")],
+)
+def test_bad_matched_input_exits_2_and_writes_nothing(tmp_path, capsys, setting, named):
     out = tmp_path / "out"
-    status = main(["study", "matched", "quick", "--set", "foam.nx=1", "--quiet", "--out", str(out)])
+    status = main(["study", "matched", "quick", "--set", setting, "--quiet", "--out", str(out)])
     assert status == 2 and not out.exists()
-    assert "foam.nx" in capsys.readouterr().err
+    assert named in capsys.readouterr().err
