@@ -35,6 +35,7 @@ __all__ = [
     "validity",
     "FLUX_TOLERANCE",
     "FLUX_NOISE_ERRORS",
+    "FLUX_HARD_LIMIT",
     "check_scene",
 ]
 
@@ -56,6 +57,10 @@ class RunStoppedError(RuntimeError):
 # P0 = 100 Pa), both `default`, and 63 % (Potts at 1 pixel/MCS) off. 10 % lies between.
 FLUX_TOLERANCE = 0.10
 FLUX_NOISE_ERRORS = 3.0
+# The noise allowance cannot excuse a foam this far off v0 (fraction of v0): the default scene
+# at P0 = 100 Pa and 0.3 m/s moves at 0.75 v0 with a block error large enough to pass the rule
+# above (docs/hard-cases.md), while no valid run of the built-in scenes is more than 6.3 % off.
+FLUX_HARD_LIMIT = 0.20
 # A vertex relaxation that ran out of steps still counts as relaxed when its largest residual
 # force is below this [gamma h]: the foams of 48 x 28 and 72 x 42 (P0 scaled with the box) stop
 # at 1.6e-9 .. 1.9e-8, a round-off floor above the default tolerance of 1e-9, while the flow's
@@ -82,7 +87,8 @@ def validity(model_run: ModelRun, stats: WindowStats) -> tuple[str, str]:
       vertex films; ``lattice_invalid_at``: an ambiguous Potts centroid);
     - a measurement is NaN or infinite;
     - the imposed flux was not reached: ``|<v_foam> - v0| > FLUX_TOLERANCE v0 +
-      FLUX_NOISE_ERRORS stderr`` (block-averaged standard error of the foam's mean velocity);
+      FLUX_NOISE_ERRORS stderr`` (block-averaged standard error of the foam's mean velocity),
+      and in any case when it is more than ``FLUX_HARD_LIMIT v0`` off;
     - the LB never moved over the window (centroid and area constant to the last bit: the
       lattice accepted no copy into or out of it), while the foam flowed;
     - the vertex foam did not relax before the flow (``relax.converged`` false: the start is
@@ -136,7 +142,7 @@ def validity(model_run: ModelRun, stats: WindowStats) -> tuple[str, str]:
     foam = window["mean_foam_vx"].to_numpy(float)
     noise = FLUX_NOISE_ERRORS * _block_stderr(foam)
     off = stats.mean_foam_velocity - v0
-    if abs(off) > FLUX_TOLERANCE * v0 + noise:
+    if abs(off) > min(FLUX_TOLERANCE * v0 + noise, FLUX_HARD_LIMIT * v0):
         return "invalid", (
             f"imposed flux not reached: the foam moves at {stats.mean_foam_velocity:.4g}, "
             f"v0 = {v0:.4g} {model_run.units.get('velocity', '')} ({100 * off / v0:+.0f} %; "

@@ -16,7 +16,7 @@ import pytest
 
 import compare
 from compare.analysis import measure_window
-from compare.api import FLUX_TOLERANCE, RELAXED_ENOUGH, validity
+from compare.api import FLUX_HARD_LIMIT, FLUX_TOLERANCE, RELAXED_ENOUGH, validity
 from compare.result import ModelRun, empty_t1_table
 
 
@@ -61,9 +61,24 @@ def test_the_noise_of_the_foam_velocity_widens_the_tolerance():
     # A mean 15 % off v0 with block-to-block scatter of 50 % of v0 is not a significant miss.
     v0 = 0.1
     rng = np.random.default_rng(3)
-    blocks = np.repeat(0.85 * v0 + 0.5 * v0 * rng.standard_normal(8), 25)
+    blocks = np.repeat(0.5 * v0 * rng.standard_normal(8), 25)
+    # shifted so that the window's mean (after the transient of 10) is 15 % off, below
+    # FLUX_HARD_LIMIT, whatever the draw
+    blocks += 0.85 * v0 - blocks[10:].mean()
     time = np.arange(200.0)
     assert _verdict(_synthetic(blocks, v0, lb_x=v0 * time))[0] == ""
+
+
+def test_no_noise_excuses_a_foam_a_quarter_slower_than_v0():
+    """The same scatter with the mean 25 % off (the default scene at P0 = 100 Pa, 0.3 m/s, moved
+    at 0.75 v0 and passed the noise rule): beyond FLUX_HARD_LIMIT the run is invalid."""
+    v0 = 0.1
+    rng = np.random.default_rng(3)
+    blocks = np.repeat(0.5 * v0 * rng.standard_normal(8), 25)
+    blocks += (1.0 - FLUX_HARD_LIMIT - 0.05) * v0 - blocks[10:].mean()
+    time = np.arange(200.0)
+    verdict, reason = _verdict(_synthetic(blocks, v0, lb_x=v0 * time))
+    assert verdict == "invalid" and "imposed flux not reached" in reason
 
 
 def test_a_large_bubble_frozen_while_the_foam_flows_is_invalid():
