@@ -87,11 +87,6 @@ def build_parser() -> argparse.ArgumentParser:
     add_sweep_arguments(threshold)
     bench = commands.add_parser("bench", help="run the benchmarks in benchmarks/ (source tree)")
     bench.add_argument("--quick", action="store_true", help="small sizes only")
-    bench.add_argument(
-        "--json",
-        action="store_true",
-        help="one JSON object of every figure, by benchmark (those that print JSON: --json)",
-    )
     bench.add_argument("names", nargs="*", help="benchmark names (default: all), e.g. vertex_step")
     bench.add_argument(
         "--json",
