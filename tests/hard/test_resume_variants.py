@@ -56,6 +56,12 @@ def test_a_resumed_run_equals_the_uninterrupted_one(model, overrides, tmp_path, 
     resumed = api.run("quick", model, overrides, checkpoint_dir=tmp_path, checkpoint_every=1.0)
     expected, got = dict(reference.summary), dict(resumed.summary)
     expected.pop("wall_seconds"), got.pop("wall_seconds")
+    # Where the relaxed start came from (computed, or reused from this process's memory: the
+    # second run of a foam reuses the first one's) is provenance, not the run.
+    for summary in (expected, got):
+        summary.pop("relax_reused", None)
+        if isinstance(summary.get("relax"), dict):
+            summary["relax"] = {k: v for k, v in summary["relax"].items() if k != "reused"}
     assert _same(expected, got)
     assert reference.trajectory.equals(resumed.trajectory)
     assert reference.t1_events.equals(resumed.t1_events)
