@@ -118,11 +118,13 @@ def _header(comparison: Comparison) -> list[tuple[str, str]]:
 
 
 BOX_BIAS = (
-    "not shown converged. On the quick family (LB of 7, 4 foams per v0) the vertex threshold "
-    "moved by -29 % from 12 x 8 to 18 x 12 and by +18 % from 18 x 12 to 24 x 14, each step "
-    "beyond its 95 % interval (docs/studies/box-vertex-quick, docs/physics-findings.md item "
-    "17): a threshold here carries a box bias of that order until `foam study box` shows a "
-    "step that changes it by less than its interval"
+    "not shown converged. At the paper's LB of 20 areas (3 foams or seeds per v0, P0 scaled with "
+    "the box) the vertex threshold falls by 30 % from 24 x 14 to 36 x 20 and its relative "
+    "velocity at 2 v_th almost doubles; the Potts threshold rises by 42 % and its relative "
+    "velocity keeps growing to 48 x 28 (docs/studies/box-*-default, docs/physics-findings.md "
+    "item 19; item 17 for the LB of 7): a threshold measured here carries a box bias of that "
+    "order, of opposite sign in the two models, until `foam study box` shows a step that "
+    "changes it by less than its interval"
 )
 
 READING = (
