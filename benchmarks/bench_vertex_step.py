@@ -75,7 +75,7 @@ def time_fast(mesh: Mesh, steps: int, friction, t1, flow, threads: int = 1) -> t
     mesh = mesh.copy()
     first = face_first_half_edges(mesh)
     line = walk_line(mesh, 0.75 * mesh.box[0]) if flow is not None else np.zeros(0, np.int64)
-    stepper = Stepper(mesh, TERMS, friction, TimeStepRule(), t1, flow, threads)
+    stepper = Stepper(mesh, TERMS, friction, TimeStepRule(), t1, flow, threads=threads)
     stepper.step(mesh, first, line)  # compile / warm up
     flips = 0
     start = time.perf_counter()
@@ -165,7 +165,7 @@ def vertex_threads(mesh: Mesh, steps: int, rounds: int = 7) -> dict:
         first = face_first_half_edges(copy)
         line = walk_line(copy, 0.75 * copy.box[0])
         stepper = Stepper(
-            copy, TERMS, PlateFriction(), TimeStepRule(), T1Settings(EPSILON), 0.5, threads
+            copy, TERMS, PlateFriction(), TimeStepRule(), T1Settings(EPSILON), 0.5, threads=threads
         )
         if name == "threaded_1":  # the gathering kernels on one thread: their own overhead
             stepper.kernels = ThreadedKernels(1)

@@ -281,6 +281,7 @@ class Stepper:
         rule: TimeStepRule,
         t1: T1Settings | None = None,
         flow_velocity: float | None = None,
+        *,
         guard: StepGuard | None = None,
         threads: int = 1,
     ) -> None:

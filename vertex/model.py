@@ -147,7 +147,9 @@ class VertexModel:
         self.terms = tuple(terms)
         self.has_pressure = any(isinstance(t, GasPressure) for t in self.terms)
         guard = None if step_halvings is None else StepGuard(step_halvings)
-        self.stepper = Stepper(mesh, self.terms, friction, rule, t1, flow_velocity, guard, threads)
+        self.stepper = Stepper(
+            mesh, self.terms, friction, rule, t1, flow_velocity, guard=guard, threads=threads
+        )
         self.state = VertexState(mesh, face_first_half_edges(mesh))
         self.t1_events: list[dict[str, Any]] = []
         self._refusals_logged: set[int] = set()

@@ -27,7 +27,7 @@ def _several_short(per_step: str, safety: float = 0.5):
         shrink(mesh, int(edge), 0.03)  # below epsilon = 0.05
     rule = TimeStepRule(safety=safety)
     t1 = T1Settings(0.05, 1.5, per_step=per_step, rule="paper")
-    stepper = Stepper(mesh, TERMS, PlateFriction(), rule, t1, None, StepGuard())
+    stepper = Stepper(mesh, TERMS, PlateFriction(), rule, t1, None, guard=StepGuard())
     return mesh, stepper, chosen
 
 

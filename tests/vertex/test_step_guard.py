@@ -56,7 +56,7 @@ def test_clearance_kernel_equals_reference_and_the_global_distance(seed):
 def _stepper(mesh, guard, fixed_dt):
     rule = TimeStepRule(fixed_dt=fixed_dt)
     terms = (LineTension(1.0), GasPressure(10.0))
-    return Stepper(mesh, terms, PlateFriction(1.0, 1.0, 0.05), rule, None, None, guard)
+    return Stepper(mesh, terms, PlateFriction(1.0, 1.0, 0.05), rule, None, None, guard=guard)
 
 
 def test_a_step_too_long_is_rejected_halved_and_the_network_stays_valid():
