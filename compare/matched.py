@@ -215,12 +215,17 @@ class Agreement:
         P(chi2_dof >= chi2); NaN without pairs.
     agree : bool or None
         p_value >= 0.05; None without pairs.
+    resolution : float
+        The 95 % half-width of a common offset a - b (the errors' weighted mean): an offset
+        smaller than this is not resolved by these data, whatever the verdict; NaN without
+        pairs. In the units of a and b (log units for the thresholds).
     """
 
     chi2: float
     dof: int
     p_value: float
     agree: bool | None
+    resolution: float = math.nan
 
     @property
     def chi2_per_dof(self) -> float:
@@ -246,7 +251,8 @@ def agreement(a: Any, a_err: Any, b: Any, b_err: Any) -> Agreement:
         return Agreement(math.nan, 0, math.nan, None)
     chi2 = float(np.sum((a[keep] - b[keep]) ** 2 / variance[keep]))
     p_value = float(stats.chi2.sf(chi2, dof))
-    return Agreement(chi2, dof, p_value, p_value >= AGREEMENT_LEVEL)
+    resolution = Z_95 / math.sqrt(float(np.sum(1.0 / variance[keep])))
+    return Agreement(chi2, dof, p_value, p_value >= AGREEMENT_LEVEL, resolution)
 
 
 @dataclass

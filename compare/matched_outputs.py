@@ -14,14 +14,34 @@ from .scene import Scene
 __all__ = ["matched_sentence", "write_matched"]
 
 
-def _verdict(agreement: Agreement, what: str) -> str:
+# An agreement of thresholds whose combined 95 % interval spans more than this factor is
+# reported as not resolved: two models 40 % apart would "agree" through such an interval.
+RESOLVED_THRESHOLD_FACTOR = 1.25
+# The same for the reduced velocity curves, in units of (v_LB - v0) / v0.
+RESOLVED_CURVE_OFFSET = 0.02
+
+
+def _verdict(agreement: Agreement, what: str, log_units: bool) -> str:
     if agreement.agree is None:
         return f"{what}: nothing to compare"
     word = "agree" if agreement.agree else "disagree"
-    return (
+    text = (
         f"{what}: chi2/dof = {agreement.chi2_per_dof:.2f} over {agreement.dof}, "
         f"p = {agreement.p_value:.2g}: they {word}"
     )
+    resolution = agreement.resolution
+    if not np.isfinite(resolution):
+        return text
+    if log_units:
+        factor = float(np.exp(resolution))
+        text += f" (a ratio within x{factor:.2f} is not resolved)"
+        coarse = factor > RESOLVED_THRESHOLD_FACTOR
+    else:
+        text += f" (a common offset below {resolution:.3f} is not resolved)"
+        coarse = resolution > RESOLVED_CURVE_OFFSET
+    if agreement.agree and coarse:
+        text += ", so the agreement is not a measurement"
+    return text
 
 
 def matched_sentence(study: MatchedStudy) -> str:
@@ -33,8 +53,8 @@ def matched_sentence(study: MatchedStudy) -> str:
             f"{name} ({matched}): "
             + "; ".join(
                 [
-                    _verdict(pair["threshold"], "reduced thresholds"),
-                    _verdict(pair["curve"], "reduced velocity curves"),
+                    _verdict(pair["threshold"], "reduced thresholds", log_units=True),
+                    _verdict(pair["curve"], "reduced velocity curves", log_units=False),
                 ]
             )
         )

@@ -43,6 +43,22 @@ def test_the_p_value_is_uniform_under_agreement_and_catches_a_three_sigma_offset
     assert shifted / 2000 > 0.99
 
 
+def test_the_resolution_is_the_half_width_of_a_common_offset_and_wide_agreement_is_named():
+    """Four pairs of combined error 0.05 each: a common offset is known to 0.05 / 2 = 0.025, so
+    its 95 % half-width is 1.96 * 0.025 = 0.049. Thresholds of log sigma 0.7 (the Potts quick
+    scene's, 24 runs) against 0.05 agree at any ratio below x4, which must be said."""
+    result = matched.agreement(np.zeros(4), np.full(4, 0.03), np.zeros(4), np.full(4, 0.04))
+    assert result.resolution == pytest.approx(1.959963984540054 * 0.025, rel=1e-12)
+    from compare.matched_outputs import _verdict
+
+    wide = matched.agreement(math.log(0.040), 0.05, math.log(0.046), 0.7)
+    assert wide.agree is True and math.exp(wide.resolution) > 3.9
+    text = _verdict(wide, "reduced thresholds", log_units=True)
+    assert "not resolved" in text and "not a measurement" in text
+    tight = matched.agreement(math.log(0.040), 0.02, math.log(0.041), 0.03)
+    assert "not a measurement" not in _verdict(tight, "reduced thresholds", log_units=True)
+
+
 def test_pairs_with_a_missing_value_are_left_out():
     result = matched.agreement([1.0, math.nan], [0.1, 0.1], [1.0, 5.0], [0.1, 0.1])
     assert result.dof == 1 and result.chi2 == 0.0
