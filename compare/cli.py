@@ -80,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_sweep_arguments(compare)
     threshold = commands.add_parser(
-        "threshold", help="measure one model's threshold: p(v0) = 1/2 with its 95 % interval"
+        "threshold", help="measure one model's threshold: p(v0) = 1/2 with its 95 %% interval"
     )
     _scene_args(threshold)
     threshold.add_argument("--model", choices=("vertex", "potts"), default="vertex")
