@@ -78,6 +78,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="add the output of an earlier `foam accuracy` to the report (repeatable)",
     )
+    compare.add_argument(
+        "--study",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="add the output of an earlier `foam study` (box, size, matched, prefactor) to the "
+        "report, one section each (repeatable; after the scene's compare.studies)",
+    )
     add_sweep_arguments(compare)
     threshold = commands.add_parser(
         "threshold", help="measure one model's threshold: p(v0) = 1/2 with its 95 % interval"
@@ -443,11 +452,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
         accuracy = [load_accuracy(path) for path in args.accuracy]
     except AccuracyInputError as error:
         raise SceneError(str(error)) from None
+    studies = report_studies(scene["compare.studies"], args.study)
+    # compare.studies only chooses report sections: the runs are of the scene without it, so
+    # that adding a study to a report reuses every cached run (the cache key is the scene hash).
+    scene = scene.with_overrides(["compare.studies=[]"])
     name = Path(args.scene).stem
     out = args.out or Path("results") / f"compare-{name}"
     with atomic_directory(out, force=args.force) as work:
         comparison = compare_models(scene, _sweep_options(args))
-        write_report(comparison, work, accuracy)
+        write_report(comparison, work, accuracy, studies)
     for model, result in comparison.models.items():
         print(
             f"{model}: {threshold_sentence(result.threshold, result.units)}, {result.n_runs} runs"
@@ -460,6 +473,32 @@ def cmd_compare(args: argparse.Namespace) -> int:
             )
     print(f"report in {out}/index.html ({comparison.wall_seconds:.0f} s)")
     return 0
+
+
+def report_studies(from_scene: list[str], from_command_line: list[Path]) -> list:
+    """The study folders of ``foam compare``, read before any run (scene's first, no repeats).
+
+    Raises
+    ------
+    SceneError
+        For a folder that is missing or is no ``foam study`` output, naming the path and
+        whether it came from ``compare.studies`` or ``--study`` (exit status 2).
+    """
+    from .report.study_inputs import StudyInputError, load_study
+    from .scene import SceneError
+
+    named = [(Path(p), "compare.studies entry") for p in from_scene]
+    named += [(Path(p), "--study") for p in from_command_line]
+    seen, studies = set(), []
+    for path, origin in named:
+        if path.resolve() in seen:
+            continue
+        seen.add(path.resolve())
+        try:
+            studies.append(load_study(path, origin))
+        except StudyInputError as error:
+            raise SceneError(str(error)) from None
+    return studies
 
 
 def cmd_threshold(args: argparse.Namespace) -> int:

@@ -49,7 +49,8 @@ class KeyRow:
     name : str
         Key name inside the section.
     type : str
-        Value type (``"int"``, ``"float"``, ``"bool"``, ``"str"``, ``"pair"``, ``"list"``).
+        Value type (``"int"``, ``"float"``, ``"bool"``, ``"str"``, ``"pair"``, ``"list"``,
+        ``"strings"``).
     default : object
         Default value (``None`` when the key is required).
     units : str

@@ -33,6 +33,8 @@ from .figures import (
     trajectory_figure,
     velocity_time_figure,
 )
+from .studies_section import studies_section
+from .study_inputs import StudyInput
 from .tables import (
     Table,
     agreement,
@@ -196,7 +198,10 @@ def _write_data(comparison: Comparison, out_dir: Path) -> list[str]:
 
 
 def write_report(
-    comparison: Comparison, out_dir: Path, accuracy: Sequence[AccuracyInput] = ()
+    comparison: Comparison,
+    out_dir: Path,
+    accuracy: Sequence[AccuracyInput] = (),
+    studies: Sequence[StudyInput] = (),
 ) -> Path:
     """Write ``index.html``, ``results-<model>.csv`` and ``threshold-<model>.json``.
 
@@ -211,6 +216,9 @@ def write_report(
     accuracy : sequence of AccuracyInput
         Earlier ``foam accuracy`` outputs to show in a section "What accuracy costs"
         (:mod:`compare.report.accuracy_section`); none by default.
+    studies : sequence of StudyInput
+        Earlier ``foam study`` outputs to show in a section "Studies", one part each
+        (:mod:`compare.report.studies_section`); none by default.
 
     Returns
     -------
@@ -283,6 +291,7 @@ def write_report(
         ),
     ]
     body += accuracy_section(list(accuracy), comparison.scene.content_hash())
+    body += studies_section(list(studies), comparison.scene.content_hash())
     body.append(html.paragraph("Files beside this page: " + ", ".join(written + ["index.html"])))
     index = out_dir / "index.html"
     page = html.page("foamflow comparison: vertex and Potts models", body)

@@ -353,5 +353,13 @@ COMPARE = {
         doc="LB area ratios of the size scan",
         role="output",
     ),
+    "studies": Key(
+        "strings",
+        [],
+        doc="output folders of earlier `foam study` runs (box, size, matched, prefactor), "
+        "relative to the working directory: `foam compare` adds one report section per "
+        "folder. Report only: the runs are made with this key emptied, so they share the cache",
+        role="output",
+    ),
 }
 CORE_SECTIONS["compare"] = COMPARE

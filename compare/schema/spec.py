@@ -29,9 +29,10 @@ class Key:
 
     Parameters
     ----------
-    kind : {"int", "float", "bool", "str", "pair", "list"}
+    kind : {"int", "float", "bool", "str", "pair", "list", "strings"}
         Value type; "pair" is a list of two floats, "list" a non-empty list of floats (the
-        bounds then apply to each element).
+        bounds then apply to each element), "strings" a list of text values, possibly empty
+        (folder paths).
     default : object
         Value used when the key is absent (``REQUIRED`` if it must be given).
     low, high : float, optional
@@ -71,6 +72,7 @@ class Key:
             "pair": "a list of two numbers",
             "list": "a non-empty list of numbers, each",
             "bool": "true or false",
+            "strings": "a list of text strings, possibly empty",
         }.get(self.kind, self.kind)
         return base + (" " + " and ".join(parts) if parts else "")
 
@@ -85,6 +87,10 @@ class Key:
             if not isinstance(value, str) or (self.choices and value not in self.choices):
                 raise bad
             return value
+        if self.kind == "strings":
+            if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+                raise bad
+            return list(value)
         if self.kind == "pair":
             if not isinstance(value, (list, tuple)) or len(value) != 2:
                 raise bad
