@@ -111,11 +111,19 @@ def step_verdicts(rows: list[dict[str, Any]], precision: float) -> list[str]:
 
 
 def _ladder_sentence(rows: list[dict[str, Any]], verdicts: list[str], claimed: Any) -> str:
-    resolved = [_box(r) for r, v in zip(rows, verdicts, strict=True) if v.startswith(CONVERGED)]
+    steps = verdicts[:-1]
+    # Converged from a box only if every step from it on is: a later jump undoes the claim.
+    for i in range(len(steps)):
+        if all(v.startswith(CONVERGED) for v in steps[i:]):
+            return (
+                f"converged at this precision from {_box(rows[i])}: no step from it on changed "
+                "v_th or (v_LB - v0)/v0 beyond its interval"
+            )
+    resolved = [_box(r) for r, v in zip(rows, steps, strict=False) if v.startswith(CONVERGED)]
     if resolved:
         return (
-            f"converged at this precision from {resolved[0]}: the step to the next box changed "
-            "neither v_th nor (v_LB - v0)/v0 beyond its interval"
+            f"{NOT_CONVERGED}: the step from {resolved[0]} is within its intervals, but a later "
+            "step is not converged at this precision"
         )
     if any(v.startswith(UNRESOLVED) for v in verdicts):
         box = f"{claimed[0]} x {claimed[1]}" if claimed else "a box"

@@ -134,7 +134,8 @@ def _box_row(nx: int, v: float, half: float, velocity: float, se: float, step=No
 
 def test_a_precise_ladder_converges_and_a_wide_one_is_not_resolved(tmp_path):
     """The same steps (0.5 and 0.3 sigmas) are 'converged' with intervals of +-4 % (the study
-    asked for 10 %) and 'no change resolved' with +-30 %."""
+    asked for 10 %) and 'no change resolved' with +-30 %; a converged step followed by a jump
+    leaves the ladder 'not converged'."""
     scene = {"compare": {"relative_precision": 0.1}}
     precise = [
         _box_row(20, 0.030, 0.20, 0.50, 0.01, (6.0, 1.0)),
@@ -142,7 +143,9 @@ def test_a_precise_ladder_converges_and_a_wide_one_is_not_resolved(tmp_path):
         _box_row(40, 0.0203, 0.04, 0.605, 0.01),
     ]
     wide = [_box_row(20, 0.02, 0.30, 0.6, 0.01, (0.5, 0.3)), _box_row(30, 0.021, 0.30, 0.6, 0.01)]
-    for name, rows in (("precise", precise), ("wide", wide)):
+    jump = [precise[1], precise[2] | {"converged": False, "threshold_step_sigma": 8.0}]
+    jump.append(_box_row(50, 0.03, 0.04, 0.61, 0.01))
+    for name, rows in (("precise", precise), ("wide", wide), ("jump", jump)):
         _write(
             tmp_path / name,
             "box_convergence.json",
@@ -155,7 +158,7 @@ def test_a_precise_ladder_converges_and_a_wide_one_is_not_resolved(tmp_path):
                 "scene": scene,
             },
         )
-    page = _report(tmp_path, tmp_path / "precise", tmp_path / "wide")
+    page = _report(tmp_path, tmp_path / "precise", tmp_path / "wide", tmp_path / "jump")
     assert page.tables["tab-study-1-box"][0][12].startswith("not converged: v_th moved 6.0 σ")
     assert page.tables["tab-study-1-box"][1][12].startswith("converged at this precision")
     assert page.paragraphs["study-1-box-verdict"].startswith(
@@ -163,6 +166,11 @@ def test_a_precise_ladder_converges_and_a_wide_one_is_not_resolved(tmp_path):
     )
     assert page.tables["tab-study-2-box"][0][12].startswith("no change resolved at this precision")
     assert page.paragraphs["study-2-box-verdict"].startswith("not converged")
+    # a converged step followed by a jump of 8 sigmas: the ladder is not converged
+    assert page.tables["tab-study-3-box"][0][12].startswith("converged at this precision")
+    assert page.paragraphs["study-3-box-verdict"].startswith(
+        "not converged: the step from 30 x 15 is within its intervals, but a later step"
+    )
 
 
 # --------------------------------------------------------------------------- size scans
