@@ -814,11 +814,11 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def _percent(fraction: float) -> str:
     """A relative uncertainty in per cent: 2 significant figures, never in e-notation."""
     value = 100.0 * fraction
     return f"{value:.0f}" if value >= 10 else f"{value:.2g}"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
