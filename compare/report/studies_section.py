@@ -12,8 +12,10 @@ matched and prefactor studies here.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
+from ..matched_outputs import RESOLVED_CURVE_OFFSET, RESOLVED_THRESHOLD_FACTOR
 from . import html
 from .box_section import box_section
 from .size_section import size_section
@@ -26,15 +28,32 @@ __all__ = ["studies_section", "agreement_verdict", "AGREEMENT_LEVEL"]
 AGREEMENT_LEVEL = 0.05  # compare.matched: p >= 0.05 is "agree"
 
 
-def agreement_verdict(agreement: dict[str, Any] | None) -> str:
-    """chi2/dof, its p-value and whether the models agree, or "not measured"."""
+def agreement_verdict(agreement: dict[str, Any] | None, log_units: bool = False) -> str:
+    """chi2/dof, its p-value and whether the models agree, or "not measured".
+
+    With the offset the data can resolve (``resolution``, log units for the thresholds) when
+    the study recorded it: an agreement through intervals wider than
+    :data:`compare.matched_outputs.RESOLVED_THRESHOLD_FACTOR` is said not to be a measurement.
+    """
     if not agreement or agreement.get("agree") is None or not agreement.get("dof"):
         return "not measured: nothing to compare (no pair with both values)"
     word = "the models agree" if agreement["agree"] else "the models disagree"
-    return (
+    text = (
         f"chi2/dof = {number(agreement['chi2_per_dof'], 3)} over {agreement['dof']} dof, "
         f"p = {number(agreement['p_value'], 2)}: {word} (p >= {AGREEMENT_LEVEL:g} agrees)"
     )
+    resolution = agreement.get("resolution")
+    if isinstance(resolution, (int, float)) and math.isfinite(resolution):
+        if log_units:
+            factor = math.exp(resolution)
+            text += f"; a ratio within x{factor:.2f} is not resolved"
+            coarse = factor > RESOLVED_THRESHOLD_FACTOR
+        else:
+            text += f"; a common offset below {resolution:.3f} is not resolved"
+            coarse = resolution > RESOLVED_CURVE_OFFSET
+        if agreement["agree"] and coarse:
+            text += ", so the agreement is not a measurement"
+    return text
 
 
 def _agreement_table(agreements: dict[str, Any]) -> Table:
@@ -42,7 +61,8 @@ def _agreement_table(agreements: dict[str, Any]) -> Table:
     for name, pair in agreements.items():
         matched = "matched physics" if "alpha = 1 " in f"{name} " else "beside it, not matched"
         for key, label in (("threshold", "reduced thresholds"), ("curve", "reduced curves")):
-            rows.append([name, matched, label, agreement_verdict(pair.get(key))])
+            verdict = agreement_verdict(pair.get(key), log_units=key == "threshold")
+            rows.append([name, matched, label, verdict])
     if not rows:
         rows.append(["none", "n/a", "n/a", "not measured: the study compared no variant"])
     return Table(["comparison", "physics", "quantity", "chi2/dof and verdict"], rows)

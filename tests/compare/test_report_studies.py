@@ -434,3 +434,19 @@ def test_text_chunks_are_stripped_and_the_pixels_kept():
     text = chunk(b"tEXt", b"Software\x00https://example.org")
     tail = chunk(b"IDAT", b"pixels") + chunk(b"IEND", b"")
     assert without_text_chunks(head + text + tail) == head + tail
+
+
+def test_an_agreement_through_wide_intervals_is_not_called_a_measurement():
+    """The committed quick study's thresholds: the Potts interval (log sigma 0.72 with 24 runs)
+    makes any ratio within x4 pass; the section must say so, and not for a tight comparison."""
+    from compare.report.studies_section import agreement_verdict
+
+    wide = {"chi2_per_dof": 0.03, "dof": 1, "p_value": 0.86, "agree": True, "resolution": 1.42}
+    text = agreement_verdict(wide, log_units=True)
+    assert "x4.14 is not resolved" in text and "not a measurement" in text
+    tight = dict(wide, resolution=0.1)
+    assert "not a measurement" not in agreement_verdict(tight, log_units=True)
+    curve = dict(wide, resolution=0.05)
+    assert "offset below 0.050" in agreement_verdict(curve) and "not a measurement" in (
+        agreement_verdict(curve)
+    )
