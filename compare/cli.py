@@ -102,11 +102,17 @@ def build_parser() -> argparse.ArgumentParser:
     study = commands.add_parser(
         "study",
         help="long studies: box (threshold and velocity against box size), size (against LB "
-        "size in boxes scaled with the LB), matched (vertex and Potts on matched physics)",
+        "size in boxes scaled with the LB), matched (vertex and Potts on matched physics), "
+        "prefactor (Potts reduced threshold and prefactor against temperature and lattice)",
     )
-    study.add_argument("kind", choices=("box", "size", "matched"), help="which study")
+    study.add_argument("kind", choices=("box", "size", "matched", "prefactor"), help="which study")
     _scene_args(study)
-    study.add_argument("--model", choices=("vertex", "potts"), default="vertex")
+    study.add_argument(
+        "--model",
+        choices=("vertex", "potts"),
+        default=None,
+        help="default: potts for prefactor, vertex otherwise",
+    )
     study.add_argument(
         "--boxes", default="24x14,36x20,48x28", help="the ladder, NXxNY,... smallest first"
     )
@@ -133,6 +139,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="F",
         help="size: also measure the smallest and largest LB in a box F times longer",
+    )
+    study.add_argument(
+        "--knob",
+        action="append",
+        default=[],
+        metavar="NAME[=S1,S2,...]",
+        help="prefactor: potts.temperature, potts.neighbour_order or potts.pixels_per_bubble, "
+        "optionally with at least 4 increasing settings (repeatable; default: all three)",
     )
     add_sweep_arguments(study)
     return parser
@@ -645,6 +659,14 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    if args.model is None:
+        args.model = "potts" if args.kind == "prefactor" else "vertex"
+    if args.knob and args.kind != "prefactor":
+        from .scene import SceneError
+
+        raise SceneError(f"--knob is not allowed in foam study {args.kind}: only in prefactor")
+    if args.kind == "prefactor":
+        return cmd_study_prefactor(args)
     if args.kind == "size":
         return cmd_study_size(args)
     if args.kind == "matched":
@@ -705,6 +727,35 @@ def cmd_study_matched(args: argparse.Namespace) -> int:
     print(study.table.to_string(index=False))
     print(matched_sentence(study))
     print(f"{study.cpu_seconds:.0f} CPU s; {out}/matched.csv")
+    return 0
+
+
+def cmd_study_prefactor(args: argparse.Namespace) -> int:
+    """Potts u_th and c against temperature, stencil order, resolution (foam study prefactor)."""
+    import shlex
+
+    from .outputs import atomic_directory
+    from .prefactor_outputs import ladder_sentence, study_sentence, write_prefactor
+    from .prefactor_study import (
+        PREFACTOR_KNOBS,
+        check_prefactor_scene,
+        parse_prefactor_knob,
+        prefactor_study,
+    )
+    from .scene import load_scene
+
+    scene = load_scene(args.scene, _overrides(args))
+    check_prefactor_scene(scene, args.model)
+    knobs = [parse_prefactor_knob(t, scene) for t in args.knob or list(PREFACTOR_KNOBS)]
+    out = args.out or Path("results") / f"study-prefactor-{Path(args.scene).stem}-potts"
+    with atomic_directory(out, force=args.force) as work:
+        study = prefactor_study(scene, knobs, _sweep_options(args))
+        write_prefactor(study, work, scene, "foam " + shlex.join(sys.argv[1:]))
+    for ladder in study.ladders:
+        print(ladder_sentence(ladder))
+    print(study_sentence(study, "u_threshold"))
+    print(study_sentence(study, "prefactor"))
+    print(f"{study.cpu_seconds:.0f} CPU s; {out}/prefactor.csv")
     return 0
 
 
