@@ -88,22 +88,23 @@ def _figure(ladder: PrefactorLadder, path: Path) -> None:
     for axes, values, name in ((top, u, "u_threshold"), (bottom, c, "prefactor")):
         power = ladder.tests[name]["power"]
         if power is not None:
-            keep = np.isfinite(values) & (values > 0)
-            anchor = float(np.exp(np.mean(np.log(values[keep]))))
-            centre = float(np.exp(np.mean(np.log(x[keep]))))
             grid = np.geomspace(x.min(), x.max(), 40)
+            fitted = power["p_value"] >= 0.05
             axes.plot(
                 grid,
-                anchor * (grid / centre) ** power["slope"],
-                "--",
+                power["amplitude"] * grid ** power["slope"],
+                "--" if fitted else ":",
                 color="#888888",
-                label=f"slope {power['slope']:.2f} (guide through the mean)",
+                label=f"power law, slope {power['slope']:.2f}, p = {power['p_value']:.2g}"
+                + ("" if fitted else " (rejected: not a power law)"),
             )
             axes.legend(fontsize=7)
         for xi, vi in zip(x, values, strict=True):
             if not math.isfinite(vi):
                 axes.annotate("not measured", (xi, 0.02), xycoords=("data", "axes fraction"))
         axes.set_xscale("log")
+        axes.set_xticks(x, [f"{v:g}" for v in x])
+        axes.minorticks_off()
     top.set_yscale("log")
     top.set_ylabel("u_th = v_th / V* (95 %)")
     bottom.set_ylabel("c of eq anal_approx")

@@ -36,7 +36,6 @@ from .experiments import (
     SweepOptions,
     _fit,
     _seconds,
-    curve_anchor,
     model_threshold,
     size_ratio,
     velocity_curve,
@@ -247,9 +246,10 @@ def dependence(settings: Any, values: Any, stderrs: Any) -> dict[str, Any]:
     dict
         ``points``; ``constant``: the weighted mean, its chi2 over n - 1 dof, p-value and
         ``rejected`` (p < 0.05: the values differ beyond their errors), or None with fewer than
-        3 points; ``power``: ln y = a + b ln(setting), ``slope`` b with its 95 % interval and
-        ``resolved`` (0 outside it), or None with fewer than 4 points; ``reason``: why a fit
-        is missing (empty when both are there).
+        3 points; ``power``: y = A setting^b, ``amplitude`` A, ``slope`` b with its 95 %
+        interval (widened by sqrt(chi2/dof) when the fit is rejected), its ``p_value`` and
+        ``resolved`` (0 outside the interval), or None with fewer than 4 points; ``reason``:
+        why a fit is missing (empty when both are there).
     """
     x, y, s = (np.asarray(v, dtype=float) for v in (settings, values, stderrs))
     keep = np.isfinite(x) & (x > 0) & np.isfinite(y) & (y > 0) & np.isfinite(s) & (s > 0)
@@ -280,6 +280,7 @@ def dependence(settings: Any, values: Any, stderrs: Any) -> dict[str, Any]:
         err = fit.exponent_stderr * scale
         low, high = fit.exponent - quantile * err, fit.exponent + quantile * err
         out["power"] = {
+            "amplitude": fit.prefactor,
             "slope": fit.exponent,
             "slope_stderr": err,
             "interval": [low, high],
@@ -374,9 +375,10 @@ def measure_setting(
         "curve_seconds": 0.0,
         "runs": len(threshold.runs),
     }
-    anchor = curve_anchor(threshold)
-    if math.isfinite(anchor):
-        velocities = [anchor * f for f in scene["compare.velocity_factors"]]
+    if threshold.measured:
+        # The law's v_th is the threshold: a curve anchored anywhere else (foam compare's
+        # fallback, e.g. the lowest v0 where every run migrated) has no c to measure.
+        velocities = [threshold.v_threshold * f for f in scene["compare.velocity_factors"]]
         curve = velocity_curve(scene, "potts", velocities, options)
         row["curve_seconds"] = float(pd.to_numeric(curve["wall_seconds"]).fillna(0.0).sum())
         row["runs"] += len(curve) * scene["compare.seeds_per_velocity"]
@@ -389,7 +391,7 @@ def measure_setting(
         else:
             notes.append(f"no prefactor: {why}")
     else:
-        notes.append("no prefactor: no run migrated, so no velocity curve")
+        notes.append("no prefactor: no threshold to anchor the velocity curve on")
     row["notes"] = "; ".join(notes)
     return row
 

@@ -107,7 +107,7 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, argv, named):
 
 
 # A synthetic Potts model: V* and u_th as functions of the setting; curves of c (1 - u_th/u).
-def _fakes(monkeypatch, v_star, u_th, c=0.25, frozen_below=0.0):
+def _fakes(monkeypatch, v_star, u_th, c=0.25, frozen_below=0.0, liquid_above=math.inf):
     def fake_scale(scene, model, seeds=4, jitter=0.2):
         if scene["potts.temperature"] < frozen_below:
             raise RuntimeError("potts: the excess film length of seed 1 did not fall to 1/e")
@@ -115,7 +115,7 @@ def _fakes(monkeypatch, v_star, u_th, c=0.25, frozen_below=0.0):
         return VelocityScale(v, 0.02 * v, 8.0 / v, 0.16 / v, (8.0 / v,), 8.0, 3.0)
 
     def fake_classify(scene, model, velocities, options):
-        v_th = u_th(scene) * v_star(scene)
+        v_th = 0.0 if scene["potts.temperature"] > liquid_above else u_th(scene) * v_star(scene)
         return [RunEvidence(v, v > v_th, details={"wall_seconds": 1.0}) for v in velocities]
 
     def fake_curve(scene, model, velocities, options):
@@ -139,7 +139,7 @@ def _fakes(monkeypatch, v_star, u_th, c=0.25, frozen_below=0.0):
 
 
 def _scene():
-    overrides = ["compare.relative_precision=0.05", "compare.max_runs=40"]
+    overrides = ["compare.relative_precision=0.08", "compare.max_runs=16"]
     return load_scene("quick", overrides + ["compare.seeds_per_velocity=1", "foam.jitter=0.0"])
 
 
@@ -194,14 +194,20 @@ def test_a_lattice_dependence_is_found_and_the_error_column_is_against_the_refer
 def test_a_frozen_setting_says_why_and_its_ladder_is_tested_on_what_is_left(monkeypatch):
     """Below T = 0.75 the synthetic foam has no V* (its relaxation never reaches 1/e): that
     setting has no u_th and the note says why; three settings remain, enough for a constant
-    (not for a power law, which the reason says)."""
-    _fakes(monkeypatch, v_star=lambda s: 2.0, u_th=lambda s: 0.02, frozen_below=0.75)
+    (not for a power law, which the reason says). Above T = 3 every run migrates (a liquid
+    foam): no threshold, so no prefactor either (the law's v_th is the threshold)."""
+    _fakes(
+        monkeypatch, v_star=lambda s: 2.0, u_th=lambda s: 0.02, frozen_below=0.75, liquid_above=3
+    )
     scene = _scene()
     study = prefactor_study.prefactor_study(
         scene, [parse_prefactor_knob("potts.temperature", scene)], SweepOptions(workers=1)
     )
     ladder = study.ladders[0]
     assert "no V*" in ladder.rows[0]["notes"] and math.isnan(ladder.rows[0]["u_threshold"])
+    assert "no threshold" in ladder.rows[3]["notes"] and math.isnan(ladder.rows[3]["prefactor"])
+    assert "no prefactor: no threshold" in ladder.rows[3]["notes"]
     test = ladder.tests["u_threshold"]
-    assert test["points"] == 3 and test["power"] is None and not test["constant"]["rejected"]
-    assert "no dependence resolved" in study_sentence(study)
+    assert test["points"] == 2 and test["constant"] is None and test["power"] is None
+    assert ladder.tests["prefactor"]["points"] == 3 and ladder.tests["prefactor"]["power"] is None
+    assert "not tested on potts.temperature" in study_sentence(study)
