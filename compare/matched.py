@@ -219,6 +219,10 @@ class Agreement:
         The 95 % half-width of a common offset a - b (the errors' weighted mean): an offset
         smaller than this is not resolved by these data, whatever the verdict; NaN without
         pairs. In the units of a and b (log units for the thresholds).
+    offset, offset_stderr : float
+        The weighted mean of a - b (weights 1 / (sa^2 + sb^2)) and its standard error: a common
+        offset can be resolved (|offset| > 1.96 offset_stderr) where the point-by-point chi2,
+        which spends a degree of freedom on every point, still passes.
     """
 
     chi2: float
@@ -226,6 +230,8 @@ class Agreement:
     p_value: float
     agree: bool | None
     resolution: float = math.nan
+    offset: float = math.nan
+    offset_stderr: float = math.nan
 
     @property
     def chi2_per_dof(self) -> float:
@@ -251,8 +257,12 @@ def agreement(a: Any, a_err: Any, b: Any, b_err: Any) -> Agreement:
         return Agreement(math.nan, 0, math.nan, None)
     chi2 = float(np.sum((a[keep] - b[keep]) ** 2 / variance[keep]))
     p_value = float(stats.chi2.sf(chi2, dof))
-    resolution = Z_95 / math.sqrt(float(np.sum(1.0 / variance[keep])))
-    return Agreement(chi2, dof, p_value, p_value >= AGREEMENT_LEVEL, resolution)
+    weights = 1.0 / variance[keep]
+    offset_stderr = 1.0 / math.sqrt(float(np.sum(weights)))
+    offset = float(np.sum(weights * (a[keep] - b[keep]))) * offset_stderr**2
+    return Agreement(
+        chi2, dof, p_value, p_value >= AGREEMENT_LEVEL, Z_95 * offset_stderr, offset, offset_stderr
+    )
 
 
 @dataclass

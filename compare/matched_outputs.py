@@ -11,7 +11,7 @@ from .matched import Agreement, MatchedStudy
 from .outputs import write_json
 from .scene import Scene
 
-__all__ = ["matched_sentence", "write_matched"]
+__all__ = ["matched_sentence", "offset_clause", "write_matched"]
 
 
 # An agreement of thresholds whose combined 95 % interval spans more than this factor is
@@ -41,7 +41,19 @@ def _verdict(agreement: Agreement, what: str, log_units: bool) -> str:
         coarse = resolution > RESOLVED_CURVE_OFFSET
     if agreement.agree and coarse:
         text += ", so the agreement is not a measurement"
-    return text
+    return text + offset_clause(agreement.offset, agreement.offset_stderr, log_units)
+
+
+def offset_clause(offset: float, stderr: float, log_units: bool) -> str:
+    """ "; but a common offset ... is resolved (z sigma)" when it is beyond 1.96 sigma, else ""."""
+    if not (np.isfinite(offset) and np.isfinite(stderr) and stderr > 0):
+        return ""
+    z = abs(offset) / stderr
+    if z <= 1.959963984540054:
+        return ""
+    if log_units:
+        return f"; but a common ratio of x{np.exp(offset):.2f} is resolved ({z:.1f} sigma)"
+    return f"; but a common offset of {offset:+.3f} +- {stderr:.3f} is resolved ({z:.1f} sigma)"
 
 
 def matched_sentence(study: MatchedStudy) -> str:

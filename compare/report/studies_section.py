@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..matched_outputs import RESOLVED_CURVE_OFFSET, RESOLVED_THRESHOLD_FACTOR
+from ..matched_outputs import RESOLVED_CURVE_OFFSET, RESOLVED_THRESHOLD_FACTOR, offset_clause
 from . import html
 from .box_section import box_section
 from .size_section import size_section
@@ -53,6 +53,9 @@ def agreement_verdict(agreement: dict[str, Any] | None, log_units: bool = False)
             coarse = resolution > RESOLVED_CURVE_OFFSET
         if agreement["agree"] and coarse:
             text += ", so the agreement is not a measurement"
+    offset, stderr = agreement.get("offset"), agreement.get("offset_stderr")
+    if isinstance(offset, (int, float)) and isinstance(stderr, (int, float)):
+        text += offset_clause(float(offset), float(stderr), log_units)
     return text
 
 

@@ -59,6 +59,27 @@ def test_the_resolution_is_the_half_width_of_a_common_offset_and_wide_agreement_
     assert "not a measurement" not in _verdict(tight, "reduced thresholds", log_units=True)
 
 
+def test_a_common_offset_is_resolved_where_the_point_by_point_chi_square_passes():
+    """The committed quick study's curves (matched-quick): Potts above the matched vertex model
+    by 0.028, 0.019, 0.046, 0.019 with combined errors 0.019, 0.022, 0.028, 0.015. chi2 = 7.2
+    over 4 passes (p = 0.13), but the weighted mean offset is 0.0247 +- 0.0098 (2.5 sigma),
+    worked by hand: weights 1/sigma^2 = 2740, 2011, 1250, 4386 (sum 10387)."""
+    from compare.matched_outputs import _verdict
+
+    vertex = np.array([0.10488, 0.12183, 0.12466, 0.12230])
+    vertex_err = np.array([0.00079, 0.00070, 0.00101, 0.00134])
+    potts = np.array([0.13333, 0.14076, 0.17096, 0.14124])
+    potts_err = np.array([0.01912, 0.02227, 0.02824, 0.01504])
+    result = matched.agreement(potts, potts_err, vertex, vertex_err)
+    assert result.agree is True and result.p_value == pytest.approx(0.126, abs=0.002)
+    assert result.offset == pytest.approx(0.0247, abs=3e-4)
+    assert result.offset_stderr == pytest.approx(0.0098, abs=2e-4)
+    text = _verdict(result, "reduced velocity curves", log_units=False)
+    assert "common offset of +0.025 +- 0.010 is resolved (2.5 sigma)" in text
+    same = matched.agreement(vertex, vertex_err + 0.02, vertex, potts_err)
+    assert "is resolved" not in _verdict(same, "curves", log_units=False)
+
+
 def test_pairs_with_a_missing_value_are_left_out():
     result = matched.agreement([1.0, math.nan], [0.1, 0.1], [1.0, 5.0], [0.1, 0.1])
     assert result.dof == 1 and result.chi2 == 0.0
