@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from . import kernels
+from .film_contact import ContactWatch, contact_pairs, resolve_contact
 from .flow import line_mean_x, periodic_offset, walk_line
 from .forces import ForceTerm, GasPressure
 from .friction import PlateFriction
@@ -47,9 +48,12 @@ class VertexState:
     time : float
         [reduced time]. steps, t1_total, t1_lb, t1_refused, line_rewalks: counters;
         rejected_steps: tries of a step undone by the step guard (each halving counts one);
-        t2_total, t2_refused: T2s done and refused (``effects.t2``).
+        t2_total, t2_refused: T2s done and refused (``effects.t2``); contact_total,
+        contact_refused: closed corners reconnected and refused (``effects.film_contact``).
     t2_area_lost, t2_target_area_lost : float
         Summed area and reference area of the bubbles removed by T2s [sqrt(A)^2].
+    contact_area_moved : float
+        Summed largest area change of one bubble per film contact [sqrt(A)^2].
     dt_min, dt_max, dt_sum : float
         Time-step statistics [reduced time].
     """
@@ -68,6 +72,9 @@ class VertexState:
     t2_refused: int = 0
     t2_area_lost: float = 0.0
     t2_target_area_lost: float = 0.0
+    contact_total: int = 0
+    contact_refused: int = 0
+    contact_area_moved: float = 0.0
     dt_min: float = np.inf
     dt_max: float = 0.0
     dt_sum: float = 0.0
@@ -124,6 +131,10 @@ class VertexModel:
     t2_max_area : float or None
         ``effects.t2``: a bubble of at most three sides whose area falls below this
         [sqrt(A)^2] is removed (:mod:`vertex.t2`); None: never (nothing is scanned).
+    contact_distance : float or None
+        ``effects.film_contact``: a vertex closer than this [sqrt(A)] to a film of a bubble it
+        borders, one corner away, has that corner reconnected (:mod:`vertex.film_contact`);
+        None: never (nothing is scanned).
     threads : int
         Threads of the step's kernels; the trajectory does not depend on it.
     """
@@ -140,6 +151,7 @@ class VertexModel:
         step_halvings: int | None = DEFAULT_HALVINGS,
         t2_max_area: float | None = None,
         threads: int = 1,
+        contact_distance: float | None = None,
     ) -> None:
         if flow_velocity is not None and not np.isfinite(flow_velocity):
             raise ValueError(f"flow_velocity = {flow_velocity!r} is not allowed: must be finite")
@@ -161,6 +173,10 @@ class VertexModel:
         self.t2_max_area = t2_max_area
         self.t2_events: list[dict[str, Any]] = []
         self._t2_refused: set[int] = set()  # refused since the last topology change
+        self.contact = None if contact_distance is None else ContactWatch(contact_distance)
+        self.contact_events: list[dict[str, Any]] = []
+        # (vertex, film) -> lasting, refused since the last topology change (logged once)
+        self._contacts_refused: dict[tuple[int, int], bool] = {}
         self.stopped_at: float | None = None  # reduced time a caller's stop rule ended the run
         self.line_events: list[dict[str, Any]] = []
         # The run in progress (sample times, sampler, next sample): a checkpoint taken during
@@ -190,6 +206,9 @@ class VertexModel:
         "t2_refused",
         "t2_area_lost",
         "t2_target_area_lost",
+        "contact_total",
+        "contact_refused",
+        "contact_area_moved",
         "dt_min",
         "dt_max",
         "dt_sum",
@@ -213,6 +232,10 @@ class VertexModel:
         data["line_events"] = [dict(event) for event in self.line_events]
         data["t2_events"] = [dict(event) for event in self.t2_events]
         data["t2_refused_bubbles"] = sorted(self._t2_refused)
+        data["contact_events"] = [dict(event) for event in self.contact_events]
+        data["contacts_refused"] = [[*k, v] for k, v in sorted(self._contacts_refused.items())]
+        if self.contact is not None:
+            data["contact_watch"] = {"budget": self.contact.budget, "scans": self.contact.scans}
         data["refusals_logged"] = sorted(self._refusals_logged)
         data["invalid_time"] = self.invalid_time
         data["invalid_reason"] = self.invalid_reason
@@ -276,6 +299,13 @@ class VertexModel:
         self.line_events = [dict(event) for event in data["line_events"]]
         self.t2_events = [dict(event) for event in data.get("t2_events", [])]
         self._t2_refused = set(int(b) for b in data.get("t2_refused_bubbles", []))
+        self.contact_events = [dict(event) for event in data.get("contact_events", [])]
+        self._contacts_refused = {
+            (int(v), int(f)): bool(lasting) for v, f, lasting in data.get("contacts_refused", [])
+        }
+        if self.contact is not None and data.get("contact_watch") is not None:
+            self.contact.budget = float(data["contact_watch"]["budget"])
+            self.contact.scans = int(data["contact_watch"]["scans"])
         self._refusals_logged = set(int(e) for e in data["refusals_logged"])
         self.invalid_time = data["invalid_time"]
         self.invalid_reason = str(data["invalid_reason"])
@@ -434,6 +464,8 @@ class VertexModel:
                 self._record_t1s(info.t1_records)
                 if any(not getattr(r, "refused", False) for r in info.t1_records):
                     self._t2_refused.clear()
+            if self.contact is not None:
+                self._film_contact(info)
             if self.t2_max_area is not None:
                 self._t2(sampler)
             if state.time >= times[next_sample]:
@@ -498,6 +530,65 @@ class VertexModel:
             state.line_vertices = line[line >= 0]
             if line.size != state.line_vertices.size or record.merged in line:
                 self._rewalk(line_mean_x(mesh, state.line_vertices), "t2")
+
+    def _film_contact(self, info: Any) -> None:
+        """``effects.film_contact``: reconnect at most one closed corner after a kept step
+        (:mod:`vertex.film_contact`), scanning only when the clearance may be below the
+        contact distance."""
+        watch, state, mesh = self.contact, self.state, self.mesh
+        if any(not getattr(r, "refused", False) for r in info.t1_records):
+            watch.forget()  # a T1 moved two vertices by epsilon: the bound no longer holds
+        if not watch.due(self.stepper.work.velocity, info.dt):
+            return
+        watch.scans += 1
+        vertex_half, side_half, gap, clearance = contact_pairs(
+            mesh, state.face_first, watch.distance
+        )
+        watch.budget = clearance
+        t1 = self.stepper.t1
+        short_films = (0.0, 0.0) if t1 is None else (t1.epsilon, t1.new_length)
+        for k in range(vertex_half.size):
+            key = (
+                int(mesh.edge_vertices[vertex_half[k] >> 1, vertex_half[k] & 1]),
+                int(side_half[k] >> 1),
+            )
+            if self._contacts_refused.get(key, False):
+                continue  # refused for a topological reason and nothing changed since
+            record = resolve_contact(
+                mesh, int(vertex_half[k]), int(side_half[k]), gap[k], *short_films
+            )
+            event = {
+                "time": state.time,
+                "bubble": record.bubble,
+                "vertex": record.vertex,
+                "film": record.film,
+                "edge": record.edge,
+                "distance": record.distance,
+                "area_moved": record.area_moved,
+                "kind": record.kind,
+                "refused": record.refused,
+                "reason": record.reason,
+            }
+            if record.refused:
+                if key not in self._contacts_refused:  # counted and logged once
+                    state.contact_refused += 1
+                    self.contact_events.append(event)
+                self._contacts_refused[key] = record.lasting
+                continue
+            self.contact_events.append(event)
+            self._contacts_refused.clear()
+            self._refusals_logged.clear()
+            self._t2_refused.clear()
+            state.contact_total += 1
+            state.contact_area_moved += record.area_moved
+            np.copyto(state.face_first, face_first_half_edges(mesh))
+            watch.forget()
+            if self.stepper.guard is not None:
+                self.stepper.guard.forget()
+            ends = mesh.edge_vertices[record.edge]
+            if state.line_vertices.size and np.isin(ends, state.line_vertices).any():
+                self._rewalk(line_mean_x(mesh, state.line_vertices), "film_contact")
+            return  # one per step, like a T1: the next scan sees the new network
 
     def _stop_at_failed_step(self, info: Any) -> None:
         failure, state = info.failure, self.state
@@ -576,6 +667,13 @@ class VertexModel:
                 f"effects.t2: {state.t2_total} three-sided bubbles squeezed below "
                 f"{self.t2_max_area:g} A removed (area lost {state.t2_area_lost:.3g} A, reference "
                 f"area {state.t2_target_area_lost:.3g} A); {state.t2_refused} refused"
+            )
+        if self.contact is not None:
+            notes.append(
+                f"effects.film_contact: {state.contact_total} bubble corners closed onto their "
+                f"own film (a vertex within {self.contact.distance:g} sqrt(A)) reconnected, "
+                f"largest area change per event summed {state.contact_area_moved:.3g} A; "
+                f"{state.contact_refused} refused"
             )
         if self.invalid_time is not None:
             notes.append(

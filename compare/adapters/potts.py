@@ -227,7 +227,7 @@ def run_potts(
         )
         if large_bubble is None and network.large_bubble >= 0:
             notes.append("the large bubble was lost when the foam was cut to a channel")
-    for effect in ("effects.friction", "effects.t1", "effects.t2"):
+    for effect in ("effects.friction", "effects.t1", "effects.t2", "effects.film_contact"):
         if scene.has(effect):
             notes.append(f"{effect} has no Potts counterpart: Metropolis dynamics stands for it")
     rng = np.random.default_rng(scene["foam.seed"])

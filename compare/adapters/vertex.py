@@ -143,6 +143,9 @@ def run_vertex(
         step_halvings=scene["vertex.step_halvings"],
         t2_max_area=scene["effects.t2.max_area"] if scene.has("effects.t2") else None,
         threads=scene["vertex.threads"],
+        contact_distance=(
+            scene["effects.film_contact.distance"] if scene.has("effects.film_contact") else None
+        ),
     )
     line_start = line_mean_x(model.mesh, model.state.line_vertices) if has_flow else None
     duration = _duration_seconds(scene, units) / units.time
@@ -193,6 +196,17 @@ def run_vertex(
                 ),
                 "t2_target_area_lost": (
                     state.t2_target_area_lost * units.length**2 if scene.has("effects.t2") else None
+                ),
+                "film_contacts": (
+                    state.contact_total if scene.has("effects.film_contact") else None
+                ),
+                "film_contacts_refused": (
+                    state.contact_refused if scene.has("effects.film_contact") else None
+                ),
+                "film_contact_area_moved": (
+                    state.contact_area_moved * units.length**2
+                    if scene.has("effects.film_contact")
+                    else None
                 ),
                 "step_guard": None
                 if model.stepper.guard is None

@@ -211,6 +211,22 @@ T2 = {
     ),
 }
 
+FILM_CONTACT = {
+    "distance": Key(
+        "float",
+        0.01,
+        low=0.0,
+        low_open=True,
+        high=0.5,
+        units="sqrt(bubble_area)",
+        doc="a vertex this close to a film of a bubble it borders, one corner away, closes that "
+        "corner: the side between them is reconnected as in a T1, no vertex moved "
+        "(vertex/film_contact.py); the default is twice the largest move of a step at "
+        "epsilon = 0.05, so a contact is seen before the next step can cross",
+        role="physics",
+    ),
+}
+
 RUN = {
     "duration": Key(
         "float",
@@ -265,6 +281,7 @@ CORE_SECTIONS = {
     "effects.flow": FLOW,
     "effects.t1": T1,
     "effects.t2": T2,
+    "effects.film_contact": FILM_CONTACT,
     "run": RUN,
 }
 OPTIONAL_SECTIONS = {
@@ -275,6 +292,7 @@ OPTIONAL_SECTIONS = {
     "effects.flow",
     "effects.t1",
     "effects.t2",
+    "effects.film_contact",
 }
 
 COMPARE = {

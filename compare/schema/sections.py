@@ -17,6 +17,9 @@ SECTION_DOCS: dict[str, str] = {
     "effects.flow": "the imposed flow at v0: the driven line L (vertex); a steered force (Potts)",
     "effects.t1": "neighbour swaps of films shorter than epsilon (vertex only)",
     "effects.t2": "a squeezed three-sided bubble disappears (vertex only; not in the paper)",
+    "effects.film_contact": (
+        "a bubble's corner closed onto its own film is reconnected (vertex only; not in the paper)"
+    ),
     "run": "how long a run lasts, what it excludes as transient and how often it samples",
     "compare": "the multi-run studies: threshold search, velocity curve, LB size scan",
     "vertex": "numerical knobs of the vertex model (reduced units)",
@@ -44,5 +47,10 @@ WITHOUT: dict[str, str] = {
     "effects.t2": (
         "vertex: no bubble ever disappears (the paper's model); a three-sided bubble squeezed "
         "towards zero area then ends the run when its films cross; Potts: no change"
+    ),
+    "effects.film_contact": (
+        "vertex: a vertex driven onto a film of its own bubble (far above threshold) is never "
+        "reconnected, and the run stops when no step is short enough (the paper's model); "
+        "Potts: no change"
     ),
 }

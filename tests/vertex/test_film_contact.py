@@ -1,0 +1,103 @@
+"""effects.film_contact (vertex.film_contact): a bubble's corner closed onto its own film.
+
+A corner of a honeycomb bubble is closed by hand (its side e1 laid along e2 at a gap below the
+contact distance); the reconnection must leave a valid network with every vertex where it was
+and move gas only between the four bubbles around e1, by the sliver and one triangle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.vertex.test_topology import honeycomb, sides
+from vertex.film_contact import ContactWatch, contact_pairs, resolve_contact
+from vertex.geometry import face_areas, face_first_half_edges
+from vertex.step_guard import network_problem
+from vertex.topology import check_topology, edge_lengths
+
+GAP = 0.004  # [sqrt(A)], below the default contact distance 0.01
+
+
+def _closed_corner():
+    """A 6 x 4 honeycomb whose bubble 9 has its corner at vertex a closed: the neighbour v
+    (one side e1 away) is moved onto the far side e2 = (a, b) of a, at GAP from it, inside the
+    bubble. Returns (mesh, v, e1, e2)."""
+    mesh = honeycomb(6, 4)
+    bubble = 9
+    start = int(np.flatnonzero(mesh.half_edge_face == bubble)[0])
+    h = start
+    while True:
+        nxt = int(mesh.half_edge_next[h])
+        # e1 = h (v -> a), e2 = nxt (a -> b): lay v along e2, at 0.35 of its length
+        v = int(mesh.edge_vertices[h >> 1, h & 1])
+        a = int(mesh.edge_vertices[nxt >> 1, nxt & 1])
+        trial = mesh.copy()
+        step = mesh.edge_shift[nxt >> 1] * (1 - 2 * (nxt & 1)) * mesh.box
+        head = int(mesh.edge_vertices[nxt >> 1, 1 - (nxt & 1)])
+        along = mesh.positions[head] + step - mesh.positions[a]
+        inward = np.array([-along[1], along[0]]) / np.hypot(*along)  # left of e2: inside B
+        back = mesh.edge_shift[h >> 1] * (1 - 2 * (h & 1)) * mesh.box  # a seen from v
+        trial.positions[v] = mesh.positions[a] - back + 0.35 * along + GAP * inward
+        if network_problem(trial) is None:
+            return trial, v, h >> 1, nxt >> 1
+        h = nxt
+        if h == start:
+            raise AssertionError("no corner of bubble 9 could be closed validly")
+
+
+def test_a_closed_corner_is_found_and_reconnected_with_no_vertex_moved():
+    mesh, v, e1, e2 = _closed_corner()
+    vertex_half, side_half, gap, clearance = contact_pairs(mesh, face_first_half_edges(mesh), 0.01)
+    assert vertex_half.size >= 1
+    assert gap[0] == pytest.approx(GAP, rel=1e-9) and clearance == gap[0]
+    assert side_half[0] >> 1 == e2
+    assert int(mesh.edge_vertices[vertex_half[0] >> 1, vertex_half[0] & 1]) == v
+    before_areas, before_positions = face_areas(mesh), mesh.positions.copy()
+    before_sides = sides(mesh)
+    counts = (mesh.n_vertices, mesh.n_edges, mesh.n_bubbles)
+    record = resolve_contact(mesh, int(vertex_half[0]), int(side_half[0]), gap[0], 0.05, 0.075)
+    assert not record.refused, record.reason
+    assert record.kind == "in place" and record.edge == e1 and record.film == e2
+    check_topology(mesh)  # degree 3, V - E + F = 0, positive areas summing to the box, no crossing
+    assert (mesh.n_vertices, mesh.n_edges, mesh.n_bubbles) == counts
+    np.testing.assert_array_equal(mesh.positions, before_positions)
+    # A T1's side counts: the two bubbles beside e1 lose a side, the two at its ends gain one.
+    change = sides(mesh) - before_sides
+    assert sorted(change[change != 0]) == [-1, -1, 1, 1]
+    # Gas moves only among those four: B's sliver (|e2| GAP / 2 at most) and one triangle.
+    moved = face_areas(mesh) - before_areas
+    assert np.count_nonzero(np.abs(moved) > 1e-12) <= 4
+    assert abs(moved.sum()) < 1e-12
+    assert abs(moved[record.bubble]) <= 0.5 * edge_lengths(mesh).max() * GAP
+    assert record.area_moved == pytest.approx(np.abs(moved).max())
+    # The contact is gone: v is now an end of e2.
+    assert v in mesh.edge_vertices[e2]
+
+
+def test_a_short_film_is_not_a_closed_corner():
+    """A vertex near a film only because the side between them is short (a regular corner of
+    120 degrees) is the T1 rule's: refused, and refused again only while it stays so."""
+    mesh = honeycomb(6, 4)
+    edge = 0
+    tail, head = mesh.edge_vertices[edge]
+    vector = mesh.positions[head] + mesh.edge_shift[edge] * mesh.box - mesh.positions[tail]
+    mesh.positions[head] = mesh.positions[tail] + 0.01 * vector / np.hypot(*vector)
+    mesh.positions[head] -= mesh.edge_shift[edge] * mesh.box
+    vertex_half, side_half, gap, _ = contact_pairs(mesh, face_first_half_edges(mesh), 0.01)
+    assert vertex_half.size  # 0.01 * sin(120 deg) = 0.0087 < 0.01
+    record = resolve_contact(mesh, int(vertex_half[0]), int(side_half[0]), gap[0], 0.05, 0.075)
+    assert record.refused and not record.lasting
+    assert "short film" in record.reason
+
+
+def test_the_watch_scans_only_when_the_clearance_may_be_below_the_distance():
+    watch = ContactWatch(0.01)
+    velocity = np.array([[1.0, 0.0], [0.0, 0.5]])
+    assert watch.due(velocity, 1e-3)  # never measured
+    watch.budget = 0.05
+    assert not watch.due(velocity, 1e-3)  # 0.05 - 2 * 1 * 1e-3 = 0.048 > 0.01
+    assert watch.budget == pytest.approx(0.048)
+    assert watch.due(velocity, 0.02)  # 0.048 - 0.04 < 0.01
+    with pytest.raises(ValueError, match="distance"):
+        ContactWatch(0.0)
