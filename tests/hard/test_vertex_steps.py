@@ -1,5 +1,6 @@
 """Vertex hard cases built on a small network rather than a scene (catalogue.toml holds those):
-several films shorter than epsilon in one step, and a three-sided bubble next to a T1.
+several films shorter than epsilon in one step, a three-sided bubble next to a T1, and films
+nearly parallel to the flow (the friction floor).
 
 Each: the invariants at every step (degree 3, V - E + F = 0, positive areas summing to the box,
 no crossing films: ``check_topology``), no NaN, and agreement with a safer setting.
@@ -9,9 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from tests.vertex.test_topology import honeycomb, neighbour_pairs, shrink, sides
+from tests.vertex.test_topology import edge_vector, honeycomb, neighbour_pairs, shrink, sides
 from vertex import GasPressure, LineTension, PlateFriction, T1Settings, TimeStepRule, VertexModel
-from vertex.geometry import face_first_half_edges
+from vertex.friction import friction_length
+from vertex.geometry import face_areas, face_first_half_edges, half_edge_vectors
 from vertex.integrate import Stepper
 from vertex.step_guard import StepGuard
 from vertex.topology import apply_t1, check_topology, edge_lengths, non_adjacent
@@ -119,3 +121,86 @@ def test_three_sided_bubbles_next_to_a_t1():
     assert key == [
         (e["edge"], e["bubble_a"], e["bubble_b"]) for e in safer.t1_events if not e["refused"]
     ]
+
+
+def _films_along_the_flow(factor: float = 20.0):
+    """An 8 x 6 honeycomb turned by 90 degrees and squashed across the flow by ``factor``:
+    every film lies within 5 degrees of x (the flow direction), so each vertex's three films
+    sweep almost no plate area when it moves along x. Reference areas are the squashed areas
+    (the gas starts balanced; only the tension drives)."""
+    mesh = honeycomb(8, 6)
+    box_x, box_y = mesh.box
+    x, y = mesh.positions[:, 0].copy(), mesh.positions[:, 1].copy()
+    mesh.box = np.array([box_y, box_x / factor])
+    mesh.positions = np.ascontiguousarray(np.stack([box_y - y, x / factor], axis=1))
+    mesh.edge_shift = np.ascontiguousarray(
+        np.stack([-mesh.edge_shift[:, 1], mesh.edge_shift[:, 0]], axis=1)
+    )
+    mesh.target_area = face_areas(mesh)
+    return mesh
+
+
+EPSILON_FLAT = 0.02  # the squashed bubbles are 0.054 high: a T1's new film (1.5 epsilon) must fit
+
+
+def _floor_run(safety: float):
+    mesh = _films_along_the_flow()
+    model = VertexModel(
+        mesh,
+        (LineTension(1.0), GasPressure(10.0)),
+        PlateFriction(),
+        TimeStepRule(safety=safety, displacement_scale=EPSILON_FLAT),
+        T1Settings(epsilon=EPSILON_FLAT),
+        flow_velocity=0.2,
+    )
+    problems = []
+
+    def check(elapsed, duration):
+        try:
+            check_topology(model.mesh)
+        except ValueError as error:
+            problems.append(str(error))
+        if not np.isfinite(model.mesh.positions).all():
+            problems.append("non-finite positions")
+
+    result = model.run(0.1, 21, check)
+    return model, result, problems
+
+
+def test_films_nearly_parallel_to_the_flow_are_held_by_the_friction_floor():
+    """Three films within 5 degrees of the flow at every vertex: the swept length S of the
+    friction law is below the floor min_length = 0.05 everywhere (measured 0.027), so the
+    first velocities are exactly (|F| / (k min_length))^(3/2) along F (about 89 U), not the
+    (0.05 / 0.027)^(3/2) = 2.5 times faster ones of the bare S, and the step stays finite.
+
+    Driven at 0.2 U for 0.1 reduced time (2925 steps, 102 T1s; the squeezed foam needs
+    epsilon = 0.02, see ``EPSILON_FLAT``) the invariants hold at every sample and no step is
+    left unsaved. Against half the time step (5024 steps, 96 T1s): the total film length
+    agrees within 0.21 % over the first 8 samples and within 2.1 % at every sample once the
+    T1 sequences part (measured); asserted 0.5 % and 3 %, T1 counts within 10 %."""
+    mesh = _films_along_the_flow()
+    vectors = np.array([edge_vector(mesh, e) for e in range(mesh.n_edges)])
+    tilt = np.degrees(np.arctan2(np.abs(vectors[:, 1]), np.abs(vectors[:, 0])))
+    assert tilt.max() < 5.0
+    friction = PlateFriction()
+    stepper = Stepper(mesh, (LineTension(1.0), GasPressure(10.0)), friction, TimeStepRule())
+    stepper.evaluate(mesh, face_first_half_edges(mesh))
+    work = stepper.work
+    swept = friction_length(work.force, half_edge_vectors(mesh), mesh.vertex_half_edges)
+    force = np.linalg.norm(work.force, axis=1)
+    assert swept.max() < 0.6 * friction.min_length  # the floor holds every vertex
+    expected = (force / friction.min_length) ** (1.0 / friction.exponent)
+    np.testing.assert_allclose(np.linalg.norm(work.velocity, axis=1), expected, rtol=1e-12)
+    assert np.isfinite(work.velocity).all() and np.isfinite(work.mobility).all()
+
+    model, result, problems = _floor_run(0.5)
+    assert problems == [] and model.invalid_time is None and model.state.rejected_steps == 0
+    assert result.state.time >= 0.1 and result.state.dt_min > 0.0
+    assert np.isfinite(result.samples["max_vertex_speed"]).all()
+    safer, safer_result, problems_safer = _floor_run(0.25)
+    assert problems_safer == [] and safer.invalid_time is None
+    ours = result.samples["total_film_length"]
+    theirs = safer_result.samples["total_film_length"]
+    np.testing.assert_allclose(ours[:8], theirs[:8], rtol=5e-3)
+    np.testing.assert_allclose(ours, theirs, rtol=3e-2)
+    assert abs(model.state.t1_total - safer.state.t1_total) <= 0.1 * safer.state.t1_total

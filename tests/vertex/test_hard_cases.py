@@ -103,6 +103,9 @@ def test_a_network_that_breaks_ends_the_run_at_its_last_valid_sample():
     triangle: ``effects.t2`` changes nothing here). The step guard rejects that step and halves
     dt six times; the floor still crosses, so the run stops at step 1499 (0.229 reduced time)
     with the network as before that step, ends the window at the last valid sample and says so.
+    The same happens at 0.00516 s with ``per_step = "all"``, the paper's T1 rule, time-step
+    safety 0.25 or half the displacement cap (measured): not a numerical artefact. The scene's
+    ``effects.film_contact`` reconnects that corner (the next test).
     """
     result = compare.run("default", "vertex", overrides=HARD_CASES["squeezed-triangle"])
     summary = result.summary
@@ -115,3 +118,63 @@ def test_a_network_that_breaks_ends_the_run_at_its_last_valid_sample():
     # The window ends at the last sample taken while the network was valid, before the break.
     assert summary["window"][1] == pytest.approx(result.trajectory["time"].iloc[-1], abs=1e-12)
     assert summary["window"][1] < summary["network_invalid_at"]
+
+
+def _squeezed_with_contacts(extra: list[str]):
+    """The squeezed-triangle case with ``effects.film_contact`` through the adapter, the
+    invariants checked at every sample (the catalogue's probe); returns (run, probe, model)."""
+    from compare import api
+    from compare.foam.build import build_foam
+    from compare.scene import load_scene
+    from tests.hard.test_catalogue import InvariantProbe
+
+    class Probe(InvariantProbe):
+        def after_sample(self, model, time, adapter=None):
+            self.model = model
+            super().after_sample(model, time, adapter)
+
+    scene = load_scene(
+        "default",
+        [*HARD_CASES["squeezed-triangle"], "effects.film_contact.distance=0.01", *extra],
+    )
+    timed, _ = api.model_time_scene(scene, "vertex")
+    probe = Probe("vertex")
+    run = api._adapter("vertex")(timed, build_foam(scene), checkpoints=probe)
+    return run, probe, probe.model
+
+
+def test_film_contacts_carry_the_squeezed_triangle_past_its_closed_corner():
+    """With ``effects.film_contact`` the corner that ended the run is reconnected, and the run
+    goes on with the invariants at every sample; a safer step does the same.
+
+    The first contact is the geometry that broke the run without it: hexagon 53's corner at
+    vertex 129 closed, its 0.20-long side 207 lying on the LB's film 168, vertex 132 within
+    0.01 of it (measured 0.0098 at 0.2278 reduced; it broke at 0.2295 without the effect).
+    Known limit, kept here on purpose: the run still stops before its end (measured at 0.546
+    of 0.73 reduced, after 136 contacts, many of them the same side reconnected back and forth),
+    when vertex 155 pinches bubble 66 against its own film 212 at a neck with no folded corner
+    between them: cutting a bubble in two is not modelled. Tolerances: the safer run (time-step
+    safety 0.25) stopped at 0.5447 and its LB path differed by at most 1.8e-5 m (0.006 sqrt(A))
+    at the common samples; asserted 0.01 reduced and 0.03 sqrt(A).
+    """
+    run, probe, model = _squeezed_with_contacts([])
+    assert probe.samples > 400 and probe.problems == []
+    done = [e for e in model.contact_events if not e["refused"]]
+    first = done[0]
+    assert (first["bubble"], first["vertex"], first["film"], first["edge"]) == (53, 132, 168, 207)
+    assert first["kind"] == "in place" and first["time"] < 0.2295
+    assert model.invalid_time > 2.0 * 0.2295  # well past where it broke without contacts
+    assert model.step_failure is not None and model.step_failure["halvings"] == 6
+    refused = [e for e in model.contact_events if e["refused"]]
+    assert "neck" in refused[-1]["reason"]
+    safer_run, safer_probe, safer = _squeezed_with_contacts(["vertex.time_step_safety=0.25"])
+    assert safer_probe.problems == []
+    safer_first = next(e for e in safer.contact_events if not e["refused"])
+    assert safer_first["edge"] == 207 and abs(safer_first["time"] - first["time"]) < 1e-3
+    assert abs(safer.invalid_time - model.invalid_time) < 0.01
+    rows = min(len(run.trajectory), len(safer_run.trajectory))
+    size = run.length_scale
+    for column in ("lb_x", "lb_y"):
+        ours = run.trajectory[column].to_numpy(float)[:rows]
+        theirs = safer_run.trajectory[column].to_numpy(float)[:rows]
+        assert np.max(np.abs(ours - theirs)) < 0.03 * size
