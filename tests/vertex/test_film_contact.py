@@ -7,10 +7,13 @@ and move gas only between the four bubbles around e1, by the sliver and one tria
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
 from tests.vertex.test_topology import honeycomb, sides
+from vertex import GasPressure, LineTension, PlateFriction, T1Settings, TimeStepRule, VertexModel
 from vertex.film_contact import ContactWatch, contact_pairs, resolve_contact
 from vertex.geometry import face_areas, face_first_half_edges
 from vertex.step_guard import network_problem
@@ -101,3 +104,44 @@ def test_the_watch_scans_only_when_the_clearance_may_be_below_the_distance():
     assert watch.due(velocity, 0.02)  # 0.048 - 0.04 < 0.01
     with pytest.raises(ValueError, match="distance"):
         ContactWatch(0.0)
+
+
+def _contact_model(mesh, distance=0.01):
+    return VertexModel(
+        mesh,
+        (LineTension(1.0), GasPressure(10.0)),
+        PlateFriction(),
+        TimeStepRule(),
+        T1Settings(),
+        contact_distance=distance,
+    )
+
+
+def test_a_run_reconnects_the_corner_and_resumes_bit_for_bit():
+    """In a run the closed corner is reconnected after the first step; a checkpoint taken
+    after it (the watch's bound and the contact log included) resumes bit for bit."""
+    mesh, _, e1, _ = _closed_corner()
+    original = _contact_model(mesh)
+    original.run(0.01, 3)
+    done = [e for e in original.contact_events if not e["refused"]]
+    assert done and done[0]["edge"] == e1 and original.state.contact_total == len(done)
+    check_topology(original.mesh)
+    saved = pickle.loads(pickle.dumps(original.checkpoint()))
+    resumed = _contact_model(mesh)
+    resumed.restore(saved)
+    expected, got = original.run(0.02, 5), resumed.run(0.02, 5)
+    for column, values in expected.samples.items():
+        assert np.array_equal(values, got.samples[column], equal_nan=True), column
+    assert original.contact_events == resumed.contact_events
+    assert original.contact.budget == resumed.contact.budget
+
+
+def test_nothing_is_scanned_when_the_scene_does_not_list_it(monkeypatch):
+    def fail(self, info):
+        raise AssertionError("the contact scan ran although effects.film_contact is absent")
+
+    monkeypatch.setattr(VertexModel, "_film_contact", fail)
+    mesh, _, _, _ = _closed_corner()
+    model = _contact_model(mesh, distance=None)
+    model.run(0.002, 2)  # the closed corner stays: only the step guard would stop the run
+    assert model.contact is None and model.contact_events == []
