@@ -129,8 +129,7 @@ class SizeExponent:
     chi2, dof, p_value : float, int, float
         Goodness of fit of the weighted fit (errors: the thresholds' log-intervals).
     scaled : bool
-        p_value < 0.05: the thresholds scatter beyond their intervals, so the interval is
-        widened by sqrt(chi2 / dof) (Birge) with Student's t, and says so in ``note``.
+        Always False: a fit the data reject (p_value < 0.05) is refused, not widened.
     sizes : int
     span : float
         max / min of D/d over the fitted sizes.
@@ -180,9 +179,10 @@ def fit_size_exponent(
     Returns
     -------
     fit : SizeExponent or None
-        None with fewer than ``MIN_SIZES_FOR_EXPONENT`` thresholds or a span under
+        None with fewer than ``MIN_SIZES_FOR_EXPONENT`` thresholds, a span under
         ``MIN_SIZE_SPAN_FOR_EXPONENT`` in D/d (through a few nearby sizes the exponent is
-        noise with error bars).
+        noise with error bars), or when the thresholds reject the power law (goodness of fit
+        p < ``GOODNESS_OF_FIT_LEVEL``).
     reason : str
         Why there is no fit (empty when there is one).
     """
@@ -204,16 +204,18 @@ def fit_size_exponent(
         )
     fit = fit_power_law(x, y, sigma)
     p_value = float(stats.chi2.sf(fit.chi2, fit.dof))
-    scaled = p_value < GOODNESS_OF_FIT_LEVEL
-    stderr, quantile, note = fit.exponent_stderr, Z_95, ""
-    if scaled:
-        stderr *= math.sqrt(fit.chi2 / fit.dof)
-        quantile = float(stats.t.ppf(0.975, fit.dof))
-        note = (
-            f"chi2/dof = {fit.chi2 / fit.dof:.2f} (p = {p_value:.2g}): the thresholds scatter "
-            "beyond their intervals, so the exponent's error is scaled by sqrt(chi2/dof) and "
-            "its interval uses Student's t"
+    if p_value < GOODNESS_OF_FIT_LEVEL:
+        # No interval from a model the data reject: a widened (Birge) interval would still be
+        # a power law's, and thresholds that scatter beyond their own intervals say the
+        # threshold is not one power of D/d over these sizes (the LB's shape on the lattice,
+        # the box, docs/physics-findings.md item 23).
+        return None, (
+            f"the data reject a single power law: chi2/dof = {fit.chi2 / fit.dof:.3g} over "
+            f"{fit.dof} (p = {p_value:.2g}) from {x.size} sizes over {span:.2f}x; the "
+            f"least-squares slope through them, {fit.exponent:.2f}, is no exponent"
         )
+    stderr, quantile, note = fit.exponent_stderr, Z_95, ""
+    scaled = False
     meets = x.size >= ACCEPTANCE_SIZES and span >= ACCEPTANCE_SPAN
     return (
         SizeExponent(

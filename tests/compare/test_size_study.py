@@ -38,36 +38,53 @@ def test_the_experiment_in_physical_units_is_worked_by_hand():
 
 def test_the_fit_recovers_a_known_exponent_and_its_interval_covers_it():
     """Thresholds 0.05 (D/d)^-3 drawn with log-normal errors of known sigma (8 % to 20 %): the
-    fit's 95 % interval holds -3 in 95 % of 400 draws (binomial 2-sigma band 92.8 .. 97.2 %),
-    chi2/dof averages 1, and noiseless thresholds give -3 to machine precision."""
+    goodness of fit refuses 5 % of 400 draws (binomial 3-sigma band 1.7 .. 8.3 %; this seed's
+    11 of 400 lie 2.1 sigma low); among the
+    others the 95 % interval holds -3 in 95 % (in a weighted linear fit the residual chi2 is
+    independent of the slope, so refusing on it leaves the coverage; 2-sigma band for n
+    accepted), chi2/dof averages 1, and noiseless thresholds give -3 to machine precision."""
     rng = np.random.default_rng(7)
     x = np.array([1.2, 1.6, 2.1, 2.8, 3.8, 4.9, 6.1])
     sigma = np.linspace(0.08, 0.2, x.size)
     exact, reason = size_study.fit_size_exponent(x, 0.05 * x**-3.0, sigma)
     assert reason == "" and exact.exponent == pytest.approx(-3.0, abs=1e-12)
     assert exact.meets_acceptance  # 7 sizes over 5.1x
-    covered, chi2 = 0, []
+    covered, accepted, chi2 = 0, 0, []
     for _ in range(400):
         y = 0.05 * x**-3.0 * np.exp(rng.normal(0.0, sigma))
+        raw = fit_power_law(x, y, sigma)
+        chi2.append(raw.chi2 / raw.dof)
         fit, _ = size_study.fit_size_exponent(x, y, sigma)
-        chi2.append(fit.chi2 / fit.dof)
+        if fit is None:
+            continue
+        accepted += 1
         covered += fit.interval[0] <= -3.0 <= fit.interval[1]
-    assert 0.928 <= covered / 400 <= 0.972
+    assert 0.917 <= accepted / 400 <= 0.983
+    band = 2 * math.sqrt(0.95 * 0.05 / accepted)
+    assert 0.95 - band <= covered / accepted <= 0.95 + band
     assert np.mean(chi2) == pytest.approx(1.0, abs=0.1)
 
 
-def test_understated_errors_fail_the_goodness_of_fit_and_widen_the_interval():
-    """Scatter 3x the stated errors: chi2/dof ~ 9, p < 0.05, and the interval is widened by
-    sqrt(chi2/dof) (it then covers the truth in a draw where the raw one would not)."""
+def test_thresholds_that_reject_the_power_law_get_no_exponent():
+    """Scatter 3x the stated errors: chi2/dof ~ 9, p < 0.05: no exponent and no interval (no
+    interval from a model the data reject), the reason names chi2/dof and p. The vertex scan
+    of the quick foam (LB 4, 7, 12, 20, 40: v_th 0.245, 0.0529, 0.189, 0.0184, 0.0086 m/s,
+    +-9 .. 14 %) is refused the same way (chi2/dof = 368 from the rounded numbers here, 401
+    in the study)."""
     rng = np.random.default_rng(3)
     x = np.geomspace(1.2, 6.0, 7)
     sigma = np.full(x.size, 0.05)
     y = 0.05 * x**-2.0 * np.exp(rng.normal(0.0, 3 * sigma))
-    fit, _ = size_study.fit_size_exponent(x, y, sigma)
     raw = fit_power_law(x, y, sigma)
-    assert fit.scaled and fit.p_value < 0.05 and "sqrt(chi2/dof)" in fit.note
-    assert fit.stderr == pytest.approx(raw.exponent_stderr * math.sqrt(raw.chi2 / raw.dof))
-    assert fit.interval[1] - fit.interval[0] > 2 * 1.96 * raw.exponent_stderr
+    assert raw.chi2 / raw.dof > 3
+    fit, reason = size_study.fit_size_exponent(x, y, sigma)
+    assert fit is None and "reject a single power law" in reason and "p = " in reason
+    measured = size_study.fit_size_exponent(
+        [1.2125, 1.6040, 2.1002, 2.7113, 3.8343],
+        [0.244773, 0.052866, 0.188672, 0.018386, 0.008588],
+        [0.0903 / 1.96, 0.0886 / 1.96, 0.0894 / 1.96, 0.0909 / 1.96, 0.1428 / 1.96],
+    )
+    assert measured[0] is None and "chi2/dof = 368 over 3" in measured[1]
 
 
 @pytest.mark.parametrize(
