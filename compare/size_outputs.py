@@ -11,7 +11,7 @@ from .outputs import write_json
 from .scene import Scene
 from .size_study import SizeStudy
 
-__all__ = ["write_size_study", "exponent_sentence"]
+__all__ = ["exponent_sentence", "refit_written_study", "write_size_study"]
 
 UNITS = {"vertex": "m/s", "potts": "pixel/MCS"}
 
@@ -111,3 +111,56 @@ def write_size_study(
     fig.tight_layout()
     fig.savefig(folder / "size_scan.png")
     plt.close(fig)
+
+
+def refit_written_study(folder: Path) -> SizeStudy:
+    """Apply the current fit rules to a written size study, in place (no run is repeated).
+
+    The thresholds (``size_scan.csv``) stay as measured; the fit, its reason, the predictions'
+    comparison, the summary and the figure are made again by :func:`compare.size_study.
+    fit_size_exponent`, so a study written before a rule changed says what the rule says now.
+    The JSON keeps its command, scene and CPU time and gains ``refitted_by_rules_of``, which
+    records that this happened.
+    """
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    from .size_study import fit_size_exponent
+
+    folder = Path(folder)
+    record = json.loads((folder / "size_scan.json").read_text())
+    table = pd.read_csv(folder / "size_scan.csv")
+    fit, reason = fit_size_exponent(table["size_ratio"], table["v_threshold"], table["log_sigma"])
+    predictions = {
+        name: fit.against(value["predicted"]) if fit else {"predicted": value["predicted"]}
+        for name, value in record["predictions"].items()
+    }
+    study = SizeStudy(
+        table=table,
+        fit=fit,
+        reason=reason,
+        alpha=record["alpha"],
+        box_per_diameter=record["box_per_diameter"],
+        predictions=predictions,
+        box_checks=record.get("box_checks", []),
+        cpu_seconds=record["cpu_seconds"],
+        wall_seconds=record["wall_seconds"],
+    )
+    record.update(study.to_dict())
+    record["summary"] = exponent_sentence(study)
+    record["refitted_by_rules_of"] = "compare.size_study.fit_size_exponent, after the study ran"
+    write_json(folder / "size_scan.json", record)
+    fig, ax = plt.subplots(figsize=(7, 5), dpi=110)
+    _draw(ax, study, record["model"])
+    ax.set_title(
+        f"{record['model']}: threshold against LB size, box {study.box_per_diameter:.2f} D long"
+    )
+    fig.tight_layout()
+    fig.savefig(folder / "size_scan.png")
+    plt.close(fig)
+    return study
