@@ -380,7 +380,31 @@ def size_scan(
             ),
         )
     fit = fit_power_law(found["size_ratio"], found["v_threshold"], found["log_sigma"])
-    return table, fit, ""
+    refused = rejected_power_law(fit, len(found), span)
+    return (table, None, refused) if refused else (table, fit, "")
+
+
+SIZE_FIT_LEVEL = 0.05  # goodness of fit below which the thresholds reject the power law
+
+
+def rejected_power_law(fit: Any, sizes: int, span: float) -> str:
+    """Why a size fit the thresholds reject is not reported ("" when they do not reject it).
+
+    No interval from a model the data reject: with chi2 p < :data:`SIZE_FIT_LEVEL` the
+    thresholds scatter beyond their own intervals and v_th is not one power of D/d there.
+    """
+    from scipy import stats
+
+    if not fit.dof:
+        return ""
+    p_value = float(stats.chi2.sf(fit.chi2, fit.dof))
+    if p_value >= SIZE_FIT_LEVEL:
+        return ""
+    return (
+        f"the data reject a single power law: chi2/dof = {fit.chi2 / fit.dof:.3g} over "
+        f"{fit.dof} (p = {p_value:.2g}) from {sizes} sizes over {span:.2f}x; the "
+        f"least-squares slope through them, {fit.exponent:.2f}, is no exponent"
+    )
 
 
 @dataclass

@@ -27,7 +27,13 @@ import pandas as pd
 from scipy import stats
 
 from . import theory
-from .experiments import MIN_SIZE_SPAN_FOR_EXPONENT, MIN_SIZES_FOR_EXPONENT, SweepOptions
+from .experiments import (
+    MIN_SIZE_SPAN_FOR_EXPONENT,
+    MIN_SIZES_FOR_EXPONENT,
+    SIZE_FIT_LEVEL,
+    SweepOptions,
+    rejected_power_law,
+)
 from .fitting import fit_power_law
 from .foam.hexagonal import hexagonal_box
 from .scene import Scene, SceneError
@@ -49,7 +55,7 @@ Z_95 = 1.959963984540054
 ACCEPTANCE_SIZES = 6
 ACCEPTANCE_SPAN = 5.0
 # Below this goodness-of-fit p-value the thresholds scatter beyond their own intervals.
-GOODNESS_OF_FIT_LEVEL = 0.05
+GOODNESS_OF_FIT_LEVEL = SIZE_FIT_LEVEL
 # A box shorter than this many LB diameters puts the LB against its own periodic image.
 MIN_BOX_PER_DIAMETER = 1.5
 
@@ -204,16 +210,11 @@ def fit_size_exponent(
         )
     fit = fit_power_law(x, y, sigma)
     p_value = float(stats.chi2.sf(fit.chi2, fit.dof))
-    if p_value < GOODNESS_OF_FIT_LEVEL:
-        # No interval from a model the data reject: a widened (Birge) interval would still be
-        # a power law's, and thresholds that scatter beyond their own intervals say the
-        # threshold is not one power of D/d over these sizes (the LB's shape on the lattice,
-        # the box, docs/physics-findings.md item 23).
-        return None, (
-            f"the data reject a single power law: chi2/dof = {fit.chi2 / fit.dof:.3g} over "
-            f"{fit.dof} (p = {p_value:.2g}) from {x.size} sizes over {span:.2f}x; the "
-            f"least-squares slope through them, {fit.exponent:.2f}, is no exponent"
-        )
+    # No interval from a model the data reject: a widened (Birge) interval would still be a
+    # power law's (docs/physics-findings.md item 23).
+    refused = rejected_power_law(fit, x.size, span)
+    if refused:
+        return None, refused
     stderr, quantile, note = fit.exponent_stderr, Z_95, ""
     scaled = False
     meets = x.size >= ACCEPTANCE_SIZES and span >= ACCEPTANCE_SPAN
