@@ -6,8 +6,9 @@ seeded generator, one bubble's reference area raised to 20, not relaxed) flowing
 reduced (above threshold), P0 = 100, exponent 2/3, with epsilon = 0.2 (inside the scene range) so
 that T1s happen from the first steps even in short timings: the T1 path is part of the cost.
 The plain-NumPy reference step runs in the same process on the same foams (fewer steps). Also
-printed: bytes of state per vertex and the time saved when an effect is absent (no flow / no T1 /
-linear friction).
+printed: bytes of state per vertex, the time saved when an effect is absent (no flow / no T1 /
+linear friction), and the cost of the step guard (the step with it over the step without it,
+interleaved rounds: ``guard cost``; the stepper timed above has no guard).
 
 Two threads (``vertex.threads = 2``) on the largest foam, against one, in interleaved rounds with
 a probe of the second core: a fixed serial numba loop run as two chunks on one and on two threads
@@ -42,6 +43,7 @@ from vertex.geometry import face_first_half_edges
 from vertex.integrate import Stepper
 from vertex.model import VertexModel
 from vertex.reference import reference_step
+from vertex.step_guard import StepGuard
 from vertex.t1_rule import NewEdges
 from vertex.threaded import ThreadedKernels
 
@@ -83,6 +85,52 @@ def time_fast(mesh: Mesh, steps: int, friction, t1, flow, threads: int = 1) -> t
         info = stepper.step(mesh, first, line)
         flips += sum(not r.refused for r in info.t1_records)
     return mesh.n_vertices * steps / (time.perf_counter() - start), flips
+
+
+def time_guard(mesh: Mesh, steps: int, rounds: int = 5) -> dict:
+    """The step with and without the step guard (a model's default, ``vertex.step_halvings`` =
+    6), ``steps`` of each per round, interleaved: each case's best chunk, the per-round cost
+    ratio (median and spread), what the guard did, and whether both ended at the same state."""
+    cases = {}
+    for name in ("unguarded", "guarded"):
+        copy = mesh.copy()
+        first = face_first_half_edges(copy)
+        line = walk_line(copy, 0.75 * copy.box[0])
+        guard = StepGuard() if name == "guarded" else None
+        stepper = Stepper(
+            copy, TERMS, PlateFriction(), TimeStepRule(), T1Settings(EPSILON), 0.5, guard=guard
+        )
+        stepper.step(copy, first, line)  # compile / warm up
+        cases[name] = (stepper, copy, first, line, [])
+    t1_steps = 0
+    for _ in range(rounds):
+        for name, (stepper, copy, first, line, times) in cases.items():
+            start = time.perf_counter()
+            for _ in range(steps):
+                info = stepper.step(copy, first, line)
+                t1_steps += name == "guarded" and any(not r.refused for r in info.t1_records)
+            times.append((time.perf_counter() - start) / steps)
+    plain, guarded = cases["unguarded"][4], cases["guarded"][4]
+    cost = np.array(guarded) / np.array(plain)
+    guard = cases["guarded"][0].guard
+    return {
+        "steps_per_chunk": steps,
+        "rounds": rounds,
+        "vertex_steps_per_s_unguarded_best": mesh.n_vertices / min(plain),
+        "vertex_steps_per_s_guarded_best": mesh.n_vertices / min(guarded),
+        "guard_cost_best_chunks": min(guarded) / min(plain),
+        "guard_cost_median_round": float(np.median(cost)),
+        "guard_cost_per_round": cost.tolist(),
+        "steps_with_t1": int(t1_steps),
+        "guarded_steps": rounds * steps,
+        "full_checks": guard.full_checks,
+        "clearance_measures": guard.measures,
+        "t1_steps_vouched_by_their_bubbles": guard.patch_checks,
+        "rejected": guard.rejected,
+        "same_positions": bool(
+            np.array_equal(cases["unguarded"][1].positions, cases["guarded"][1].positions)
+        ),
+    }
 
 
 def time_numpy(mesh: Mesh, steps: int) -> float:
@@ -272,7 +320,7 @@ def main() -> None:
     say = (lambda text: print(text, file=sys.stderr)) if args.json else print
     say(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs")
     say(f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'unset')}")
-    say("bubbles  vertices  numba v-steps/s  numpy v-steps/s  ratio  T1s  bytes/vertex")
+    say("bubbles  vertices  numba v-steps/s  numpy v-steps/s  ratio  T1s  bytes/vertex  guard cost")
     report: dict = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "cpus": os.cpu_count(),
@@ -286,9 +334,11 @@ def main() -> None:
         fast, flips = time_fast(mesh, steps, PlateFriction(), T1Settings(EPSILON), 0.5)
         slow = time_numpy(mesh, numpy_steps)
         memory = vertex_memory(mesh)
+        guarded = time_guard(mesh, max(3, steps // 2))
         say(
             f"{mesh.n_bubbles:7d}  {mesh.n_vertices:8d}  {fast:15.3g}  {slow:15.3g}  "
-            f"{fast / slow:5.0f}  {flips:3d}  {memory['bytes_per_vertex']:12.0f}"
+            f"{fast / slow:5.0f}  {flips:3d}  {memory['bytes_per_vertex']:12.0f}  "
+            f"{guarded['guard_cost_median_round']:10.3f}"
         )
         report["sizes"].append(
             {
@@ -299,6 +349,7 @@ def main() -> None:
                 "ratio_to_numpy": fast / slow,
                 "t1s": flips,
                 "memory": memory,
+                "guard": guarded,
             }
         )
         if nx == SIZES[1][0]:

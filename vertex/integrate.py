@@ -42,7 +42,9 @@ solve) before the T1 scan and the move.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -215,12 +217,14 @@ def perform_t1s(
     candidates: np.ndarray,
     lengths: np.ndarray,
     settings: T1Settings,
+    before: Callable[[int], None] | None = None,
 ) -> list[Any]:
     """Apply T1s to the short ``candidates`` (shortest first); returns every record.
 
     With ``per_step == "one"`` at most one T1 is applied; refused T1s (a bubble would be left with
     fewer than three sides) are recorded and the next candidate is tried. With ``"all"`` every
-    candidate that shares no vertex with an already flipped edge is applied.
+    candidate that shares no vertex with an already flipped edge is applied. ``before(edge)``,
+    if given, is called just before each T1 is tried (the step guard keeps what it can change).
     """
     from .topology import apply_t1  # written alongside; imported late so vertex imports stay light
 
@@ -231,6 +235,8 @@ def perform_t1s(
         ends = {int(mesh.edge_vertices[edge, 0]), int(mesh.edge_vertices[edge, 1])}
         if touched & ends:
             continue
+        if before is not None:
+            before(int(edge))
         # A T1 removes only this edge from the two bubbles beside it, so the next half-edge of
         # each stays in its bubble: an O(1) way to keep face_first valid.
         for half in (2 * int(edge), 2 * int(edge) + 1):
@@ -372,7 +378,7 @@ class Stepper:
         """:meth:`_try_step` under the guard: reject, restore and halve dt until it is accepted."""
         guard, work = self.guard, self.work
         saved = self._saved
-        saved.take(mesh, work.velocity)
+        saved.clear()  # taken lazily by _try_step before it changes what a rejection restores
         for attempt in range(guard.halvings + 1):
             info = self._try_step(mesh, face_first, line_vertices, dt, v_max)
             info.halvings = attempt
@@ -400,6 +406,8 @@ class Stepper:
         """
         work, guard = self.work, self.guard
         if self.implicit is not None:
+            if guard is not None:
+                self._saved.take(mesh, work.velocity)  # before the velocities are rewritten
             # The implicit gas corrects the explicit velocities for this dt (each retry of the
             # guard starts again from the explicit ones, restored with the state).
             dt, v_max = self.implicit.correct_velocities(
@@ -410,6 +418,7 @@ class Stepper:
                 fixed=self.rule.fixed_dt is not None,
             )
         info = StepInfo(dt, v_max)
+        count = 0
         if self.t1 is not None:
             count = self.kernels.short_edges(
                 work.edge_vectors,
@@ -421,6 +430,10 @@ class Stepper:
                 work.predicted,
             )
             found, predicted = work.found[:count], work.predicted[:count]
+            if guard is not None and count:
+                # The refractory rule's hold below and a refused T1 change these velocities.
+                candidate_ends = mesh.edge_vertices[found].ravel()
+                self._saved.take_rows("velocity", work.velocity, candidate_ends)
             if self.new_edges is not None:
                 found, predicted = self.new_edges.screen(
                     found,
@@ -435,16 +448,26 @@ class Stepper:
                     self.t1.refractory_time,
                 )
             if found.size:
+                line_reach = 0.0  # 2 D of the line's move in a T1 step (step_guard docstring)
+                if self.flow_velocity is not None and line_vertices.size:
+                    line_reach = 2.0 * abs(self.flow_velocity) * dt
                 if guard is not None:
-                    self._saved.take_topology(mesh, face_first)
-                info.t1_records = perform_t1s(mesh, face_first, found, predicted, self.t1)
+                    guard.before_t1(mesh, face_first, work.edge_vectors, line_reach)
+                before = None if guard is None else partial(self._saved.take_t1, mesh, face_first)
+                info.t1_records = perform_t1s(
+                    mesh, face_first, found, predicted, self.t1, before=before
+                )
                 done = [r.edge for r in info.t1_records if not getattr(r, "refused", False)]
                 if done:
                     # (d): the T1 replaces the move of the free vertices; L still moves (a).
                     if self.flow_velocity is not None and line_vertices.size:
+                        if guard is not None:
+                            self._saved.take_rows("positions", mesh.positions, line_vertices)
                         mesh.positions[line_vertices, 0] += self.flow_velocity * dt
-                    if guard is not None:
-                        info.failure = guard.inspect(mesh)  # new topology: always in full
+                    if guard is not None and not guard.vouches_t1(
+                        mesh, face_first, done, line_reach
+                    ):
+                        info.failure = guard.inspect(mesh)  # the T1s' bubbles could not vouch
                         if info.failure is not None:
                             return info
                     if self.new_edges is not None:
@@ -456,9 +479,22 @@ class Stepper:
                 # towards zero length and inversion; the rest of the foam moves on.
                 for record in info.t1_records:
                     work.velocity[mesh.edge_vertices[record.edge]] = 0.0
-        checked = guard is not None and not guard.vouches(
-            mesh, face_first, work.edge_vectors, work.velocity, dt
-        )
+        checked = False
+        if guard is not None:
+            # The rule's v_max is max |v| but for the velocities changed since: the implicit
+            # gas rewrites all (the guard then takes the maximum itself); the refractory hold
+            # can raise the speed of a candidate's end, a refused T1 stops some.
+            speed = None
+            if self.implicit is None:
+                speed = v_max
+                if count:
+                    ends = work.velocity[candidate_ends]
+                    speed = max(v_max, float(np.sqrt(np.max(np.sum(ends * ends, axis=1)))))
+            checked = not guard.vouches(
+                mesh, face_first, work.edge_vectors, work.velocity, dt, speed
+            )
+        if checked:
+            self._saved.take(mesh, work.velocity)
         self.kernels.move(mesh.positions, work.velocity, dt)
         if checked:
             info.failure = guard.inspect(mesh)

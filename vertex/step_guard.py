@@ -7,7 +7,8 @@ named (:class:`StepFailure`).
 
 Why the check is cheap (the clearance argument)
 -----------------------------------------------
-Testing every step with the binned crossing search costs about five steps. Most steps are
+Testing every step with the binned crossing search costs about eight steps (140 ms against 18
+ms on 1e5 bubbles, idle machine). Most steps are
 provably safe without it. Let the *clearance* c of a planar network be the smallest distance
 between a vertex and a film not incident to it. During a step every vertex moves on a straight
 line by at most D = max |v| dt, so every point of every film moves by at most D, and a
@@ -26,9 +27,23 @@ and measures its vertices against its own non-incident sides (O(sum sides^2), in
 unwrapped frame, so periodic images are exact). A bubble touching itself at a vertex gives
 c = 0, which only makes the guard run the full check.
 
-A step with a T1 changes the topology and jumps two vertices: it is always checked in full and
-the budget measured again (T1s are rare next to steps). The check decides only whether a step
-is kept: a run without rejections has the trajectory it had without the guard, bit for bit.
+A step with a T1 does not move the free vertices; it rewires four bubbles and jumps two
+vertices (and L moves by v0 dt). It is vouched for without a global search: think of L moving
+first (reach 2 |v0| dt, spent from the budget), then of the T1s. The T1s change only the
+polygons of the bubbles around their edges' ends; if each of those is simple (no two sides
+meet, no vertex on a non-incident side) with positive area (:func:`patch_clearance_kernel`),
+every bubble of the network is, and then the network is valid: the map from the cell complex
+to the torus that takes each bubble onto its polygon is orientation-preserving on every cell,
+has degree (sum of signed areas) / box area = 1 (an integer no T1 or motion changes), so no
+point is covered twice and no vertex is a branch point. The new clearance is then at least
+min(budget - 2 |v0| dt, the clearance of those bubbles), the new budget. Only if a bubble
+fails does the full check run (it names the broken invariant; the patch check only vouches).
+The budget is measured before the T1s if it does not cover L's move.
+
+The check decides only whether a step is kept: a run without rejections has the trajectory it
+had without the guard, bit for bit. What a rejected try restores is kept lazily, only the rows
+it can change (:class:`vertex.step_snapshot.StepSnapshot`): a step the budget vouches for and
+without T1 candidates copies nothing, and the guard reuses the time-step rule's max |v|.
 """
 
 from __future__ import annotations
@@ -38,7 +53,14 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .clearance import (
+    clearance,
+    clearance_kernel,
+    clearance_reference,
+    patch_clearance_kernel,
+)
 from .mesh import Mesh
+from .step_snapshot import StepSnapshot
 from .topology_kernels import face_walk_kernel, first_crossing_kernel
 
 __all__ = [
@@ -48,118 +70,10 @@ __all__ = [
     "clearance",
     "clearance_reference",
     "network_problem",
+    "patch_clearance_kernel",
 ]
 
 DEFAULT_HALVINGS = 6
-
-
-@njit(cache=True)
-def _point_segment(px, py, ax, ay, bx, by):
-    dx = bx - ax
-    dy = by - ay
-    length2 = dx * dx + dy * dy
-    s = 0.0
-    if length2 > 0.0:
-        s = ((px - ax) * dx + (py - ay) * dy) / length2
-        s = min(1.0, max(0.0, s))
-    ex = ax + s * dx - px
-    ey = ay + s * dy - py
-    return np.sqrt(ex * ex + ey * ey)
-
-
-@njit(cache=True)
-def clearance_kernel(edge_vectors, half_edge_next, face_first, points):
-    """Smallest distance from a vertex to a side of one of its bubbles not incident to it.
-
-    Parameters
-    ----------
-    edge_vectors : ndarray, shape (E, 2)
-        Tail-to-head vectors [sqrt(A)] of the present positions.
-    half_edge_next, face_first : int64 arrays, shapes (2E,), (F,)
-    points : ndarray, shape (2E + 1, 2)
-        Scratch for one bubble's unwrapped polygon.
-
-    Returns
-    -------
-    float
-        The clearance c [sqrt(A)] (module docstring); inf for a network without such pairs.
-    """
-    best = np.inf
-    for f in range(face_first.shape[0]):
-        start = face_first[f]
-        h = start
-        n = 0
-        x = 0.0
-        y = 0.0
-        while True:
-            points[n, 0] = x
-            points[n, 1] = y
-            e = h >> 1
-            if h & 1:
-                x -= edge_vectors[e, 0]
-                y -= edge_vectors[e, 1]
-            else:
-                x += edge_vectors[e, 0]
-                y += edge_vectors[e, 1]
-            n += 1
-            h = half_edge_next[h]
-            if h == start:
-                break
-        points[n, 0] = x  # the closing point (equal to the first up to rounding)
-        points[n, 1] = y
-        # Vertex i is incident to sides i - 1 and i (side j runs from point j to j + 1).
-        for i in range(n):
-            for j in range(n):
-                if j == i or j == (i + n - 1) % n:
-                    continue
-                d = _point_segment(
-                    points[i, 0],
-                    points[i, 1],
-                    points[j, 0],
-                    points[j, 1],
-                    points[j + 1, 0],
-                    points[j + 1, 1],
-                )
-                if d < best:
-                    best = d
-    return best
-
-
-def clearance(edge_vectors: np.ndarray, mesh: Mesh, face_first: np.ndarray) -> float:
-    """The clearance c [sqrt(A)] of ``mesh`` (numba); ``edge_vectors`` (E, 2) of its positions."""
-    points = np.empty((2 * mesh.n_edges + 1, 2))
-    return float(clearance_kernel(edge_vectors, mesh.half_edge_next, face_first, points))
-
-
-def clearance_reference(mesh: Mesh, face_first: np.ndarray) -> float:
-    """Plain-NumPy reference of :func:`clearance`: every bubble's polygon, all vertex-side pairs."""
-    tail, head = mesh.edge_vertices[:, 0], mesh.edge_vertices[:, 1]
-    vectors = mesh.positions[head] + mesh.edge_shift * mesh.box - mesh.positions[tail]
-    best = np.inf
-    for start in face_first:
-        steps, h = [], int(start)
-        while True:
-            steps.append(vectors[h >> 1] * (1 - 2 * (h & 1)))
-            h = int(mesh.half_edge_next[h])
-            if h == start:
-                break
-        n = len(steps)
-        points = np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
-        a, b = points[:-1], points[1:]  # side j: a[j] -> b[j]
-        for i in range(n):
-            sides = np.array([j for j in range(n) if j not in (i, (i - 1) % n)], dtype=int)
-            if not sides.size:
-                continue
-            ab = b[sides] - a[sides]
-            length2 = np.sum(ab * ab, axis=1)
-            s = np.where(
-                length2 > 0,
-                np.sum((points[i] - a[sides]) * ab, axis=1) / np.where(length2 > 0, length2, 1),
-                0.0,
-            )
-            near = a[sides] + np.clip(s, 0.0, 1.0)[:, None] * ab
-            best = min(best, float(np.min(np.hypot(*(near - points[i]).T))))
-    return best
 
 
 @njit(cache=True)
@@ -243,6 +157,8 @@ class StepGuard:
         Full checks run (the budget could not vouch for the step).
     measures : int
         Times the clearance was measured (the budget was spent).
+    patch_checks : int
+        T1 steps vouched for by checking only the T1s' bubbles.
     """
 
     def __init__(self, halvings: int = DEFAULT_HALVINGS, always: bool = False) -> None:
@@ -256,7 +172,9 @@ class StepGuard:
         self.rejected = 0
         self.full_checks = 0
         self.measures = 0
+        self.patch_checks = 0
         self._points = np.empty((0, 2))
+        self._patch_points = np.empty((256, 2))  # a longer bubble goes to the full check
 
     def forget(self) -> None:
         """The topology or the positions changed outside a checked move: measure c again."""
@@ -269,69 +187,77 @@ class StepGuard:
         edge_vectors: np.ndarray,
         velocity: np.ndarray,
         dt: float,
+        v_max: float | None = None,
     ) -> bool:
         """Whether the move ``positions += velocity dt`` is provably safe (and spend the budget).
 
         ``edge_vectors`` (E, 2) and ``velocity`` (V, 2) [U] belong to the present, valid state.
+        ``v_max`` [U], if given, is an upper bound of max |velocity| already known (the time-step
+        rule's), which saves a pass over the velocities.
         """
         if self.always:
             return False
-        reach = 2.0 * float(_max_speed(velocity)) * dt
+        speed = float(_max_speed(velocity)) if v_max is None else float(v_max)
+        reach = 2.0 * speed * dt
         if reach < self.budget:
             self.budget -= reach
             return True
+        self._measure(mesh, face_first, edge_vectors)
+        if reach < self.budget:
+            self.budget -= reach
+            return True
+        return False
+
+    def _measure(self, mesh: Mesh, face_first: np.ndarray, edge_vectors: np.ndarray) -> None:
         if self._points.shape[0] < 2 * mesh.n_edges + 1:
             self._points = np.empty((2 * mesh.n_edges + 1, 2))
         self.measures += 1
         self.budget = float(
             clearance_kernel(edge_vectors, mesh.half_edge_next, face_first, self._points)
         )
-        if reach < self.budget:
-            self.budget -= reach
-            return True
-        return False
+
+    def before_t1(
+        self, mesh: Mesh, face_first: np.ndarray, edge_vectors: np.ndarray, line_reach: float
+    ) -> None:
+        """T1s are about to be tried on the present, valid state (``edge_vectors`` (E, 2) its
+        own): measure c now if the budget does not cover ``line_reach`` [sqrt(A)] (2 |v0| dt,
+        the line's move), so that :meth:`vouches_t1` can vouch for the T1 step."""
+        if not self.always and not line_reach < self.budget:
+            self._measure(mesh, face_first, edge_vectors)
+
+    def vouches_t1(
+        self, mesh: Mesh, face_first: np.ndarray, edges: list[int], line_reach: float
+    ) -> bool:
+        """Whether the state after T1s on ``edges`` and the line's move is provably valid (then
+        the budget becomes min(budget - line_reach, clearance of the T1s' bubbles)).
+
+        Only the bubbles around the flipped edges' ends changed shape by the T1s; each must be a
+        simple polygon of positive area (module docstring). False: run :meth:`inspect`.
+        """
+        if self.always or not line_reach < self.budget:
+            return False
+        ends = mesh.edge_vertices[np.asarray(edges, dtype=np.int64)].ravel()
+        faces = np.unique(mesh.half_edge_face[mesh.vertex_half_edges[ends].ravel()])
+        c = float(
+            patch_clearance_kernel(
+                mesh.positions,
+                mesh.edge_vertices,
+                mesh.edge_shift,
+                mesh.box,
+                mesh.half_edge_next,
+                face_first,
+                faces,
+                self._patch_points,
+            )
+        )
+        if not c > 0.0:
+            return False
+        self.patch_checks += 1
+        self.budget = min(self.budget - line_reach, c)
+        return True
 
     def inspect(self, mesh: Mesh) -> StepFailure | None:
         """The full check of the proposed state; the budget is measured again on the next step."""
         self.full_checks += 1
         self.budget = 0.0
         return network_problem(mesh)
-
-
-class StepSnapshot:
-    """What a rejected step puts back: positions and the velocities before the T1 rule touched
-    them (into buffers kept between steps) and, only if a T1 is tried, the connectivity (T1s are
-    rare next to steps). The refractory memory needs nothing: its release is idempotent at a
-    fixed state, and it is only advanced when a step is kept."""
-
-    _TOPOLOGY = ("edge_vertices", "edge_shift", "half_edge_next", "half_edge_face")
-
-    def __init__(self) -> None:
-        self.positions = np.empty((0, 2))
-        self.velocity = np.empty((0, 2))
-        self.topology: tuple[np.ndarray, ...] | None = None
-
-    def take(self, mesh: Mesh, velocity: np.ndarray) -> None:
-        """Keep positions (V, 2) and velocities (V, 2) [U] of the evaluated state."""
-        if self.positions.shape != mesh.positions.shape:
-            self.positions = np.empty_like(mesh.positions)
-            self.velocity = np.empty_like(velocity)
-        np.copyto(self.positions, mesh.positions)
-        np.copyto(self.velocity, velocity)
-        self.topology = None
-
-    def take_topology(self, mesh: Mesh, face_first: np.ndarray) -> None:
-        """Keep the connectivity too: a T1 is about to be tried."""
-        arrays = [getattr(mesh, name) for name in self._TOPOLOGY]
-        self.topology = tuple(a.copy() for a in (*arrays, mesh.vertex_half_edges, face_first))
-
-    def put_back(self, mesh: Mesh, face_first: np.ndarray, velocity: np.ndarray) -> None:
-        """Undo the rejected try in place."""
-        np.copyto(mesh.positions, self.positions)
-        np.copyto(velocity, self.velocity)
-        if self.topology is not None:
-            targets = [getattr(mesh, name) for name in self._TOPOLOGY]
-            for target, array in zip(
-                (*targets, mesh.vertex_half_edges, face_first), self.topology, strict=True
-            ):
-                np.copyto(target, array)
