@@ -55,7 +55,7 @@ from .forces import ForceTerm
 from .friction import PlateFriction
 from .geometry import Workspace
 from .mesh import Mesh
-from .step_guard import StepGuard, StepSnapshot
+from .step_guard import StepGuard, StepSnapshot, max_speed_of
 from .t1_rule import NewEdges
 
 __all__ = [
@@ -488,8 +488,7 @@ class Stepper:
             if self.implicit is None:
                 speed = v_max
                 if count:
-                    ends = work.velocity[candidate_ends]
-                    speed = max(v_max, float(np.sqrt(np.max(np.sum(ends * ends, axis=1)))))
+                    speed = max(v_max, float(max_speed_of(work.velocity, candidate_ends)))
             checked = not guard.vouches(
                 mesh, face_first, work.edge_vectors, work.velocity, dt, speed
             )

@@ -69,11 +69,24 @@ __all__ = [
     "StepSnapshot",
     "clearance",
     "clearance_reference",
+    "max_speed_of",
     "network_problem",
     "patch_clearance_kernel",
 ]
 
 DEFAULT_HALVINGS = 6
+
+
+@njit(cache=True)
+def max_speed_of(velocity, rows):
+    """max |velocity[rows]| [U] (0 for no rows)."""
+    speed2 = 0.0
+    for k in range(rows.shape[0]):
+        i = rows[k]
+        s = velocity[i, 0] ** 2 + velocity[i, 1] ** 2
+        if s > speed2:
+            speed2 = s
+    return np.sqrt(speed2)
 
 
 @njit(cache=True)

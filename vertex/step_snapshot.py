@@ -79,7 +79,7 @@ class StepSnapshot:
     def take_rows(self, name: str, array: np.ndarray, rows: np.ndarray) -> None:
         """Keep ``array[rows]``; ``name`` is the array's (a mesh attribute, ``velocity`` or
         ``face_first``)."""
-        rows = np.array(rows, dtype=np.int64)
+        rows = np.array(rows, dtype=np.int64)  # a copy: ``rows`` may be a view of a buffer
         self.entries.append((name, rows, array[rows]))
 
     def take_t1(self, mesh: Mesh, face_first: np.ndarray, edge: int) -> None:
