@@ -17,17 +17,30 @@ __all__ = ["clearance", "clearance_kernel", "clearance_reference", "patch_cleara
 
 
 @njit(cache=True)
-def _point_segment(px, py, ax, ay, bx, by):
-    dx = bx - ax
-    dy = by - ay
-    length2 = dx * dx + dy * dy
-    s = 0.0
-    if length2 > 0.0:
-        s = ((px - ax) * dx + (py - ay) * dy) / length2
-        s = min(1.0, max(0.0, s))
-    ex = ax + s * dx - px
-    ey = ay + s * dy - py
-    return np.sqrt(ex * ex + ey * ey)
+def _polygon_clearance2(points, n, best2):
+    """min(best2, squared distance from each vertex to each side not incident to it) of the
+    closed polygon ``points[:n + 1]`` (side j runs from point j to j + 1; vertex i is
+    incident to sides i - 1 and i). Squared, and each side's terms once: a sqrt and a division
+    per pair cost more than the rest (the minimum and its sqrt are exact in any order)."""
+    for j in range(n):
+        ax = points[j, 0]
+        ay = points[j, 1]
+        dx = points[j + 1, 0] - ax
+        dy = points[j + 1, 1] - ay
+        length2 = dx * dx + dy * dy
+        inverse = 1.0 / length2 if length2 > 0.0 else 0.0
+        for i in range(n):
+            if i == j or i == j + 1 or (j == n - 1 and i == 0):
+                continue
+            px = points[i, 0] - ax
+            py = points[i, 1] - ay
+            s = min(1.0, max(0.0, (px * dx + py * dy) * inverse))
+            ex = s * dx - px
+            ey = s * dy - py
+            d2 = ex * ex + ey * ey
+            if d2 < best2:
+                best2 = d2
+    return best2
 
 
 @njit(cache=True)
@@ -47,7 +60,7 @@ def clearance_kernel(edge_vectors, half_edge_next, face_first, points):
     float
         The clearance c [sqrt(A)] (module docstring); inf for a network without such pairs.
     """
-    best = np.inf
+    best2 = np.inf
     for f in range(face_first.shape[0]):
         start = face_first[f]
         h = start
@@ -70,22 +83,8 @@ def clearance_kernel(edge_vectors, half_edge_next, face_first, points):
                 break
         points[n, 0] = x  # the closing point (equal to the first up to rounding)
         points[n, 1] = y
-        # Vertex i is incident to sides i - 1 and i (side j runs from point j to j + 1).
-        for i in range(n):
-            for j in range(n):
-                if j == i or j == (i + n - 1) % n:
-                    continue
-                d = _point_segment(
-                    points[i, 0],
-                    points[i, 1],
-                    points[j, 0],
-                    points[j, 1],
-                    points[j + 1, 0],
-                    points[j + 1, 1],
-                )
-                if d < best:
-                    best = d
-    return best
+        best2 = _polygon_clearance2(points, n, best2)
+    return np.sqrt(best2)
 
 
 @njit(cache=True)
@@ -120,7 +119,7 @@ def patch_clearance_kernel(
         bubble not incident to it (inf if there is none); -1 if a bubble has signed area <= 0,
         a vertex on a non-incident side, or two sides crossing.
     """
-    best = np.inf
+    best2 = np.inf
     for k in range(faces.shape[0]):
         start = face_first[faces[k]]
         h = start
@@ -152,21 +151,8 @@ def patch_clearance_kernel(
         points[n, 1] = y
         if not twice_area > 0.0:
             return -1.0
-        for i in range(n):
-            for j in range(n):
-                if j == i or j == (i + n - 1) % n:
-                    continue
-                d = _point_segment(
-                    points[i, 0],
-                    points[i, 1],
-                    points[j, 0],
-                    points[j, 1],
-                    points[j + 1, 0],
-                    points[j + 1, 1],
-                )
-                if d < best:
-                    best = d
-        if not best > 0.0:
+        best2 = _polygon_clearance2(points, n, best2)
+        if not best2 > 0.0:
             return -1.0
         # No vertex touches a side, so two sides can only meet by crossing: a proper
         # intersection of non-adjacent sides j < m (a zero orientation counts as one).
@@ -185,7 +171,7 @@ def patch_clearance_kernel(
                     <= 0.0
                 ):
                     return -1.0
-    return best
+    return np.sqrt(best2)
 
 
 def clearance(edge_vectors: np.ndarray, mesh: Mesh, face_first: np.ndarray) -> float:
