@@ -13,6 +13,7 @@ import numba
 import numpy as np
 
 from .kernels import CALLS
+from .kernels_fused import _bubbles, _films, _vertices
 from .kernels_parallel import (
     _clear,
     _gas_pressure,
@@ -63,6 +64,14 @@ class ThreadedKernels:
         from .forces import GasPressure, LineTension  # late: forces imports the serial kernels
         from .friction import PlateFriction
 
+        if (
+            len(terms) == 2
+            and type(terms[0]) is LineTension
+            and type(terms[1]) is GasPressure
+            and type(friction) is PlateFriction
+        ):
+            self._evaluate_fused(mesh, face_first, terms, friction, work)
+            return
         previous = self._enter()
         try:
             _clear(work.force, work.stiffness)
@@ -133,6 +142,53 @@ class ThreadedKernels:
                     work.velocity,
                     work.mobility,
                 )
+        finally:
+            numba.set_num_threads(previous)
+
+    def _evaluate_fused(self, mesh, face_first, terms, friction, work) -> None:
+        """Line tension, gas pressure and plate friction in three passes (vertex.kernels_fused)."""
+        for name in ("geometry", "tension", "gas_pressure"):
+            CALLS[name] += 1
+        CALLS["linear_friction" if friction.is_linear else "power_friction"] += 1
+        previous = self._enter()
+        try:
+            _films(
+                mesh.positions,
+                mesh.edge_vertices,
+                mesh.edge_shift,
+                mesh.box,
+                work.edge_vectors,
+                work.edge_lengths,
+            )
+            _bubbles(
+                work.edge_vectors,
+                face_first,
+                mesh.half_edge_next,
+                mesh.target_area,
+                terms[1].gas_modulus,
+                work.areas,
+                work.pressure,
+                work.half_edge_gradient,
+                work.face_gradient,
+            )
+            _vertices(
+                work.edge_vectors,
+                work.edge_lengths,
+                mesh.vertex_half_edges,
+                mesh.half_edge_face,
+                work.pressure,
+                work.face_gradient,
+                work.half_edge_gradient,
+                terms[0].line_tension,
+                friction.is_linear,
+                friction.coefficient,
+                friction.exponent,
+                friction.min_length,
+                work.force,
+                work.stiffness,
+                work.velocity,
+                work.mobility,
+            )
         finally:
             numba.set_num_threads(previous)
 
