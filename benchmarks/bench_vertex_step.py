@@ -249,7 +249,7 @@ def vertex_threads(mesh: Mesh, steps: int, rounds: int = 7) -> dict:
         "second_core_availability_best": float(availability.max()),
         "speedup_over_availability_median_round": float(np.median(speedup / availability)),
         "threaded_kernels_on_1_thread_cost_median": float(np.median(gather_cost)),
-        "parallel_regions_per_step": 13,
+        "parallel_regions_per_step": 6,  # films, bubbles, vertices, dt, T1 scan, move
         "empty_region_2_threads_s_median": float(np.median([r["region_2"] for r in per_round])),
         "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "unset"),
         "threading_layer": numba.threading_layer(),
