@@ -9,11 +9,19 @@ simple polygon of positive area, and their clearance is returned. Units: sqrt(A)
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .mesh import Mesh
 
-__all__ = ["clearance", "clearance_kernel", "clearance_reference", "patch_clearance_kernel"]
+__all__ = [
+    "clearance",
+    "clearance_kernel",
+    "clearance_kernel_parallel",
+    "clearance_reference",
+    "patch_clearance_kernel",
+]
+
+CHUNK = 4096  # bubbles per chunk of the threaded measurement
 
 
 @njit(cache=True)
@@ -44,30 +52,18 @@ def _polygon_clearance2(points, n, best2):
 
 
 @njit(cache=True)
-def clearance_kernel(edge_vectors, half_edge_next, face_first, points):
-    """Smallest distance from a vertex to a side of one of its bubbles not incident to it.
-
-    Parameters
-    ----------
-    edge_vectors : ndarray, shape (E, 2)
-        Tail-to-head vectors [sqrt(A)] of the present positions.
-    half_edge_next, face_first : int64 arrays, shapes (2E,), (F,)
-    points : ndarray, shape (2E + 1, 2)
-        Scratch for one bubble's unwrapped polygon.
-
-    Returns
-    -------
-    float
-        The clearance c [sqrt(A)] (module docstring); inf for a network without such pairs.
-    """
+def _faces_clearance2(edge_vectors, half_edge_next, face_first, points, first, stop):
+    """Squared clearance of the bubbles first..stop - 1 (-1 if a cycle outgrows ``points``)."""
     best2 = np.inf
-    for f in range(face_first.shape[0]):
+    for f in range(first, stop):
         start = face_first[f]
         h = start
         n = 0
         x = 0.0
         y = 0.0
         while True:
+            if n + 1 >= points.shape[0]:
+                return -1.0
             points[n, 0] = x
             points[n, 1] = y
             e = h >> 1
@@ -84,6 +80,50 @@ def clearance_kernel(edge_vectors, half_edge_next, face_first, points):
         points[n, 0] = x  # the closing point (equal to the first up to rounding)
         points[n, 1] = y
         best2 = _polygon_clearance2(points, n, best2)
+    return best2
+
+
+@njit(cache=True)
+def clearance_kernel(edge_vectors, half_edge_next, face_first, points):
+    """Smallest distance from a vertex to a side of one of its bubbles not incident to it.
+
+    Parameters
+    ----------
+    edge_vectors : ndarray, shape (E, 2)
+        Tail-to-head vectors [sqrt(A)] of the present positions.
+    half_edge_next, face_first : int64 arrays, shapes (2E,), (F,)
+    points : ndarray, shape (2E + 1, 2)
+        Scratch for one bubble's unwrapped polygon.
+
+    Returns
+    -------
+    float
+        The clearance c [sqrt(A)] (module docstring); inf for a network without such pairs.
+    """
+    n_faces = face_first.shape[0]
+    return np.sqrt(_faces_clearance2(edge_vectors, half_edge_next, face_first, points, 0, n_faces))
+
+
+@njit(cache=True, parallel=True)
+def clearance_kernel_parallel(edge_vectors, half_edge_next, face_first):
+    """:func:`clearance_kernel` on numba's threads: chunks of bubbles, each chunk's minimum,
+    then the minimum of those (exact in any order: the serial value bit for bit). -1 if a
+    bubble has more than 255 sides (the caller then runs the serial kernel)."""
+    n_faces = face_first.shape[0]
+    n_chunks = (n_faces + CHUNK - 1) // CHUNK
+    minima = np.empty(n_chunks)
+    for c in prange(n_chunks):
+        points = np.empty((256, 2))
+        stop = min(n_faces, (c + 1) * CHUNK)
+        minima[c] = _faces_clearance2(
+            edge_vectors, half_edge_next, face_first, points, c * CHUNK, stop
+        )
+    best2 = np.inf
+    for c in range(n_chunks):
+        if minima[c] < 0.0:
+            return -1.0
+        if minima[c] < best2:
+            best2 = minima[c]
     return np.sqrt(best2)
 
 

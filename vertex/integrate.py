@@ -311,6 +311,8 @@ class Stepper:
             self.kernels = ThreadedKernels(threads)
         # --- end of the threads hook
         self.guard = guard
+        if guard is not None:
+            guard.threads = int(threads)
         self._saved = StepSnapshot()
 
     def resize(self, mesh: Mesh, edge_map: np.ndarray | None = None) -> None:

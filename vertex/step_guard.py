@@ -56,6 +56,7 @@ from numba import njit
 from .clearance import (
     clearance,
     clearance_kernel,
+    clearance_kernel_parallel,
     clearance_reference,
     patch_clearance_kernel,
 )
@@ -181,6 +182,7 @@ class StepGuard:
             raise ValueError(f"halvings = {halvings!r} is not allowed: must be >= 0")
         self.halvings = int(halvings)
         self.always = bool(always)
+        self.threads = 1  # the clearance is measured on this many threads (set by the Stepper)
         self.budget = 0.0  # clearance left, spent as 2 D per step [sqrt(A)]; 0: measure it
         self.rejected = 0
         self.full_checks = 0
@@ -222,12 +224,22 @@ class StepGuard:
         return False
 
     def _measure(self, mesh: Mesh, face_first: np.ndarray, edge_vectors: np.ndarray) -> None:
-        if self._points.shape[0] < 2 * mesh.n_edges + 1:
-            self._points = np.empty((2 * mesh.n_edges + 1, 2))
         self.measures += 1
-        self.budget = float(
-            clearance_kernel(edge_vectors, mesh.half_edge_next, face_first, self._points)
-        )
+        c = -1.0
+        if self.threads > 1:  # the same value (a minimum), on the step's threads
+            import numba
+
+            previous = numba.get_num_threads()
+            numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+            try:
+                c = float(clearance_kernel_parallel(edge_vectors, mesh.half_edge_next, face_first))
+            finally:
+                numba.set_num_threads(previous)
+        if c < 0.0:
+            if self._points.shape[0] < 2 * mesh.n_edges + 1:
+                self._points = np.empty((2 * mesh.n_edges + 1, 2))
+            c = float(clearance_kernel(edge_vectors, mesh.half_edge_next, face_first, self._points))
+        self.budget = c
 
     def before_t1(
         self, mesh: Mesh, face_first: np.ndarray, edge_vectors: np.ndarray, line_reach: float

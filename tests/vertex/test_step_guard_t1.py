@@ -165,3 +165,16 @@ def test_with_t1s_the_budget_decides_as_a_full_check_of_every_step(monkeypatch):
     assert undone["tries"] == 2 * guard.rejected and undone["t1"] > 0
     assert 0 < guard.patch_checks <= t1_steps  # some T1 steps were vouched by their bubbles
     assert guard.full_checks < guard_all.full_checks
+
+
+def test_the_threaded_clearance_is_the_serial_value():
+    """Two chunks of bubbles on two threads: the minimum of the chunks' minima is the serial
+    clearance bit for bit."""
+    from vertex.clearance import CHUNK, clearance_kernel_parallel
+
+    mesh = honeycomb(72, 60, jitter=0.2, seed=8)
+    assert mesh.n_bubbles > CHUNK
+    first = face_first_half_edges(mesh)
+    vectors = edge_vectors(mesh)
+    parallel = float(clearance_kernel_parallel(vectors, mesh.half_edge_next, first))
+    assert parallel == clearance(vectors, mesh, first) > 0
