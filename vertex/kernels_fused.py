@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .kernels_parallel import _friction_length, _half_edge_vector, _sorted3
+from .kernels_parallel import CHUNK, _friction_length, _half_edge_vector, _sorted3
 
 __all__: list[str] = []  # called through vertex.threaded.ThreadedKernels
 
@@ -42,6 +42,74 @@ def _films(positions, edge_vertices, edge_shift, box, edge_vectors, edge_lengths
         edge_lengths[e] = np.sqrt(dx * dx + dy * dy)
 
 
+@njit(cache=True)
+def _bubble(
+    f,
+    edge_vectors,
+    face_first,
+    half_edge_next,
+    target_area,
+    gas_modulus,
+    areas,
+    pressure,
+    half_edge_gradient,
+    face_gradient,
+    indices,
+    values,
+):
+    start = face_first[f]
+    h = start
+    ax = 0.0
+    ay = 0.0
+    twice_area = 0.0
+    n = 0
+    while True:
+        dx, dy = _half_edge_vector(edge_vectors, h)
+        twice_area += ax * dy - ay * dx
+        ax += dx
+        ay += dy
+        following = half_edge_next[h]
+        nx, ny = _half_edge_vector(edge_vectors, following)
+        grad = 0.5 * np.sqrt((dx + nx) ** 2 + (dy + ny) ** 2)
+        half_edge_gradient[h] = grad
+        if n < MAX_SIDES:  # insertion by half-edge index: the serial summation order
+            j = n
+            while j > 0 and indices[j - 1] > h:
+                indices[j] = indices[j - 1]
+                values[j] = values[j - 1]
+                j -= 1
+            indices[j] = h
+            values[j] = grad
+        n += 1
+        h = following
+        if h == start:
+            break
+    area = 0.5 * twice_area
+    areas[f] = area
+    p = gas_modulus * target_area[f] / area
+    pressure[f] = p
+    total = 0.0
+    if n <= MAX_SIDES:
+        for j in range(n):
+            total += values[j]
+    else:  # select the next larger index by walking the cycle again
+        last = -1
+        while True:
+            smallest = -1
+            h = start
+            while True:
+                if h > last and (smallest < 0 or h < smallest):
+                    smallest = h
+                h = half_edge_next[h]
+                if h == start:
+                    break
+            if smallest < 0:
+                break
+            total += half_edge_gradient[smallest]
+            last = smallest
+    face_gradient[f] = total * (p / area)
+
+
 @njit(cache=True, parallel=True)
 def _bubbles(
     edge_vectors,
@@ -54,60 +122,26 @@ def _bubbles(
     half_edge_gradient,
     face_gradient,
 ):
-    for f in prange(face_first.shape[0]):
-        indices = np.empty(MAX_SIDES, dtype=np.int64)
+    n_faces = face_first.shape[0]
+    n_chunks = (n_faces + CHUNK - 1) // CHUNK
+    for c in prange(n_chunks):
+        indices = np.empty(MAX_SIDES, dtype=np.int64)  # the sort buffers, once a chunk
         values = np.empty(MAX_SIDES)
-        start = face_first[f]
-        h = start
-        ax = 0.0
-        ay = 0.0
-        twice_area = 0.0
-        n = 0
-        while True:
-            dx, dy = _half_edge_vector(edge_vectors, h)
-            twice_area += ax * dy - ay * dx
-            ax += dx
-            ay += dy
-            following = half_edge_next[h]
-            nx, ny = _half_edge_vector(edge_vectors, following)
-            grad = 0.5 * np.sqrt((dx + nx) ** 2 + (dy + ny) ** 2)
-            half_edge_gradient[h] = grad
-            if n < MAX_SIDES:  # insertion by half-edge index: the serial summation order
-                j = n
-                while j > 0 and indices[j - 1] > h:
-                    indices[j] = indices[j - 1]
-                    values[j] = values[j - 1]
-                    j -= 1
-                indices[j] = h
-                values[j] = grad
-            n += 1
-            h = following
-            if h == start:
-                break
-        area = 0.5 * twice_area
-        areas[f] = area
-        p = gas_modulus * target_area[f] / area
-        pressure[f] = p
-        total = 0.0
-        if n <= MAX_SIDES:
-            for j in range(n):
-                total += values[j]
-        else:  # select the next larger index by walking the cycle again
-            last = -1
-            while True:
-                smallest = -1
-                h = start
-                while True:
-                    if h > last and (smallest < 0 or h < smallest):
-                        smallest = h
-                    h = half_edge_next[h]
-                    if h == start:
-                        break
-                if smallest < 0:
-                    break
-                total += half_edge_gradient[smallest]
-                last = smallest
-        face_gradient[f] = total * (p / area)
+        for f in range(c * CHUNK, min(n_faces, (c + 1) * CHUNK)):
+            _bubble(
+                f,
+                edge_vectors,
+                face_first,
+                half_edge_next,
+                target_area,
+                gas_modulus,
+                areas,
+                pressure,
+                half_edge_gradient,
+                face_gradient,
+                indices,
+                values,
+            )
 
 
 @njit(cache=True, parallel=True)

@@ -50,17 +50,22 @@ def test_a_bubble_longer_than_the_sort_buffer_sums_in_the_same_order(monkeypatch
     areas, pressure = np.empty_like(work.areas), np.empty_like(work.pressure)
     half, face = np.empty_like(work.half_edge_gradient), np.empty_like(work.face_gradient)
     monkeypatch.setattr(kernels_fused, "MAX_SIDES", 4)
-    kernels_fused._bubbles.py_func(
-        serial.edge_vectors,
-        first,
-        mesh.half_edge_next,
-        mesh.target_area,
-        TERMS[1].gas_modulus,
-        areas,
-        pressure,
-        half,
-        face,
-    )
+    indices, values = np.empty(4, dtype=np.int64), np.empty(4)
+    for f in range(mesh.n_bubbles):
+        kernels_fused._bubble.py_func(
+            f,
+            serial.edge_vectors,
+            first,
+            mesh.half_edge_next,
+            mesh.target_area,
+            TERMS[1].gas_modulus,
+            areas,
+            pressure,
+            half,
+            face,
+            indices,
+            values,
+        )
     np.testing.assert_array_equal(areas, serial.areas)
     np.testing.assert_array_equal(pressure, serial.pressure)
     np.testing.assert_array_equal(half, serial.half_edge_gradient)
