@@ -92,16 +92,18 @@ def clearance_kernel(edge_vectors, half_edge_next, face_first, points):
     edge_vectors : ndarray, shape (E, 2)
         Tail-to-head vectors [sqrt(A)] of the present positions.
     half_edge_next, face_first : int64 arrays, shapes (2E,), (F,)
-    points : ndarray, shape (2E + 1, 2)
-        Scratch for one bubble's unwrapped polygon.
+    points : ndarray, shape (N, 2)
+        Scratch for one bubble's unwrapped polygon (N = 2E + 1 holds any cycle).
 
     Returns
     -------
     float
-        The clearance c [sqrt(A)] (module docstring); inf for a network without such pairs.
+        The clearance c [sqrt(A)] (module docstring); inf for a network without such pairs;
+        -1 if a bubble has N sides or more.
     """
     n_faces = face_first.shape[0]
-    return np.sqrt(_faces_clearance2(edge_vectors, half_edge_next, face_first, points, 0, n_faces))
+    best2 = _faces_clearance2(edge_vectors, half_edge_next, face_first, points, 0, n_faces)
+    return np.sqrt(best2) if best2 >= 0.0 else -1.0
 
 
 @njit(cache=True, parallel=True)

@@ -188,7 +188,7 @@ class StepGuard:
         self.full_checks = 0
         self.measures = 0
         self.patch_checks = 0
-        self._points = np.empty((0, 2))
+        self._points = np.empty((256, 2))  # one bubble's polygon
         self._patch_points = np.empty((256, 2))  # a longer bubble goes to the full check
 
     def forget(self) -> None:
@@ -236,8 +236,9 @@ class StepGuard:
             finally:
                 numba.set_num_threads(previous)
         if c < 0.0:
-            if self._points.shape[0] < 2 * mesh.n_edges + 1:
-                self._points = np.empty((2 * mesh.n_edges + 1, 2))
+            c = float(clearance_kernel(edge_vectors, mesh.half_edge_next, face_first, self._points))
+        if c < 0.0:  # a bubble longer than the scratch (255 sides): scratch for any cycle
+            self._points = np.empty((2 * mesh.n_edges + 1, 2))
             c = float(clearance_kernel(edge_vectors, mesh.half_edge_next, face_first, self._points))
         self.budget = c
 

@@ -57,7 +57,7 @@ class StepSnapshot:
         self.held = False  # all positions and velocities of this try are in the buffers
         # (array name, rows or None for all, values), in order of taking
         self.entries: list[tuple[str, np.ndarray | None, np.ndarray]] = []
-        self._half_edges = np.empty(0, dtype=np.int64)
+        self._half_edges = np.empty(256, dtype=np.int64)  # four bubbles' cycles and twins
 
     def clear(self) -> None:
         """A new try: nothing of it is held yet."""
@@ -86,11 +86,13 @@ class StepSnapshot:
         """Keep what a T1 on ``edge`` can change (class docstring)."""
         ends = mesh.edge_vertices[edge]
         faces = np.unique(mesh.half_edge_face[mesh.vertex_half_edges[ends].ravel()])
-        if self._half_edges.shape[0] < 4 * mesh.n_edges:  # every cycle once, with the twins
-            self._half_edges = np.empty(4 * mesh.n_edges, dtype=np.int64)
         count = _patch_half_edges(faces, face_first, mesh.half_edge_next, self._half_edges)
-        if count < 0:
-            raise RuntimeError("the bubbles' cycles are longer than all half-edges: broken mesh")
+        while count < 0:  # grown as needed, up to every cycle once with the twins (4E)
+            if self._half_edges.shape[0] >= 4 * mesh.n_edges:
+                raise RuntimeError("the bubbles' cycles hold more than all half-edges")
+            size = min(4 * mesh.n_edges, 2 * self._half_edges.shape[0])
+            self._half_edges = np.empty(size, dtype=np.int64)
+            count = _patch_half_edges(faces, face_first, mesh.half_edge_next, self._half_edges)
         half_edges = self._half_edges[:count]
         films = half_edges >> 1
         self.take_rows("positions", mesh.positions, ends)
