@@ -178,3 +178,28 @@ def test_the_threaded_clearance_is_the_serial_value():
     vectors = edge_vectors(mesh)
     parallel = float(clearance_kernel_parallel(vectors, mesh.half_edge_next, first))
     assert parallel == clearance(vectors, mesh, first) > 0
+
+
+def test_the_guard_decides_the_same_on_two_threads():
+    """The T1 case above on two threads (fused kernels, threaded clearance): the same kept
+    steps, rejections, budget and final state, bit for bit."""
+    from vertex.flow import walk_line
+
+    outcomes = []
+    for threads in (1, 2):
+        mesh = honeycomb(6, 4, jitter=0.3, seed=3)
+        first = face_first_half_edges(mesh)
+        line = walk_line(mesh, 0.5 * mesh.box[0])
+        guard = StepGuard(halvings=8)
+        stepper = _stepper(mesh, guard)
+        if threads > 1:
+            from vertex.threaded import ThreadedKernels
+
+            stepper.kernels, guard.threads = ThreadedKernels(threads), threads
+        dts = [stepper.step(mesh, first, line).dt for _ in range(40)]
+        counters = (guard.rejected, guard.measures, guard.patch_checks, guard.full_checks)
+        outcomes.append((dts, counters, guard.budget, mesh.positions.copy()))
+    (dts, counters, budget, positions), (dts_2, counters_2, budget_2, positions_2) = outcomes
+    assert dts == dts_2 and counters == counters_2 and budget == budget_2
+    assert counters[0] > 0  # rejections happened
+    np.testing.assert_array_equal(positions, positions_2)
