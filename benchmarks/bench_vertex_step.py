@@ -89,7 +89,7 @@ def time_fast(mesh: Mesh, steps: int, friction, t1, flow, threads: int = 1) -> t
 
 def time_guard(mesh: Mesh, steps: int, rounds: int = 5) -> dict:
     """The step with and without the step guard (a model's default, ``vertex.step_halvings`` =
-    6), ``steps`` of each per round, interleaved: each case's best chunk, the per-round cost
+    6), ``steps`` of each per round, interleaved (in alternating order): each case's best chunk, the per-round cost
     ratio (median and spread), what the guard did, and whether both ended at the same state."""
     cases = {}
     for name in ("unguarded", "guarded"):
@@ -103,8 +103,9 @@ def time_guard(mesh: Mesh, steps: int, rounds: int = 5) -> dict:
         stepper.step(copy, first, line)  # compile / warm up
         cases[name] = (stepper, copy, first, line, [])
     t1_steps = 0
-    for _ in range(rounds):
-        for name, (stepper, copy, first, line, times) in cases.items():
+    for round_ in range(rounds):
+        order = list(cases.items())  # alternated, so neither case always runs first
+        for name, (stepper, copy, first, line, times) in order[:: 1 - 2 * (round_ % 2)]:
             start = time.perf_counter()
             for _ in range(steps):
                 info = stepper.step(copy, first, line)
