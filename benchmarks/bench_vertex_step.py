@@ -89,8 +89,9 @@ def time_fast(mesh: Mesh, steps: int, friction, t1, flow, threads: int = 1) -> t
 
 def time_guard(mesh: Mesh, steps: int, rounds: int = 5) -> dict:
     """The step with and without the step guard (a model's default, ``vertex.step_halvings`` =
-    6), ``steps`` of each per round, interleaved (in alternating order): each case's best chunk, the per-round cost
-    ratio (median and spread), what the guard did, and whether both ended at the same state."""
+    6), ``steps`` of each per round, interleaved in alternating order: each case's best chunk,
+    the per-round cost ratio (median and spread), what the guard did, and whether both ended at
+    the same state."""
     cases = {}
     for name in ("unguarded", "guarded"):
         copy = mesh.copy()
