@@ -101,7 +101,8 @@ def time_guard(mesh: Mesh, steps: int, rounds: int = 5) -> dict:
         stepper = Stepper(
             copy, TERMS, PlateFriction(), TimeStepRule(), T1Settings(EPSILON), 0.5, guard=guard
         )
-        stepper.step(copy, first, line)  # compile / warm up
+        for _ in range(steps):  # one chunk to warm up: the guard's kernels load at a T1 step
+            stepper.step(copy, first, line)
         cases[name] = (stepper, copy, first, line, [])
     t1_steps = 0
     for round_ in range(rounds):
