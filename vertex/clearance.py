@@ -25,6 +25,21 @@ CHUNK = 4096  # bubbles per chunk of the threaded measurement
 
 
 @njit(cache=True)
+def _point_segment(px, py, ax, ay, bx, by):
+    """Distance [sqrt(A)] from point p to the segment a-b (vertex/film_contact.py uses it)."""
+    dx = bx - ax
+    dy = by - ay
+    length2 = dx * dx + dy * dy
+    s = 0.0
+    if length2 > 0.0:
+        s = ((px - ax) * dx + (py - ay) * dy) / length2
+        s = min(1.0, max(0.0, s))
+    ex = ax + s * dx - px
+    ey = ay + s * dy - py
+    return np.sqrt(ex * ex + ey * ey)
+
+
+@njit(cache=True)
 def _polygon_clearance2(points, n, best2):
     """min(best2, squared distance from each vertex to each side not incident to it) of the
     closed polygon ``points[:n + 1]`` (side j runs from point j to j + 1; vertex i is

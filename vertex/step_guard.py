@@ -53,7 +53,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .clearance import (
+from .clearance import (  # _point_segment: vertex/film_contact.py imports it from here
+    _point_segment,  # noqa: F401
     clearance,
     clearance_kernel,
     clearance_kernel_parallel,
