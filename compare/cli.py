@@ -78,9 +78,18 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="add the output of an earlier `foam accuracy` to the report (repeatable)",
     )
+    compare.add_argument(
+        "--study",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="add the output of an earlier `foam study` (box, size, matched, prefactor) to the "
+        "report, one section each (repeatable; after the scene's compare.studies)",
+    )
     add_sweep_arguments(compare)
     threshold = commands.add_parser(
-        "threshold", help="measure one model's threshold: p(v0) = 1/2 with its 95 % interval"
+        "threshold", help="measure one model's threshold: p(v0) = 1/2 with its 95 %% interval"
     )
     _scene_args(threshold)
     threshold.add_argument("--model", choices=("vertex", "potts"), default="vertex")
@@ -102,11 +111,17 @@ def build_parser() -> argparse.ArgumentParser:
     study = commands.add_parser(
         "study",
         help="long studies: box (threshold and velocity against box size), size (against LB "
-        "size in boxes scaled with the LB), matched (vertex and Potts on matched physics)",
+        "size in boxes scaled with the LB), matched (vertex and Potts on matched physics), "
+        "prefactor (Potts reduced threshold and prefactor against temperature and lattice)",
     )
-    study.add_argument("kind", choices=("box", "size", "matched"), help="which study")
+    study.add_argument("kind", choices=("box", "size", "matched", "prefactor"), help="which study")
     _scene_args(study)
-    study.add_argument("--model", choices=("vertex", "potts"), default="vertex")
+    study.add_argument(
+        "--model",
+        choices=("vertex", "potts"),
+        default=None,
+        help="default: potts for prefactor, vertex otherwise",
+    )
     study.add_argument(
         "--boxes", default="24x14,36x20,48x28", help="the ladder, NXxNY,... smallest first"
     )
@@ -133,6 +148,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="F",
         help="size: also measure the smallest and largest LB in a box F times longer",
+    )
+    study.add_argument(
+        "--knob",
+        action="append",
+        default=[],
+        metavar="NAME[=S1,S2,...]",
+        help="prefactor: potts.temperature, potts.neighbour_order or potts.pixels_per_bubble, "
+        "optionally with at least 4 increasing settings (repeatable; default: all three)",
     )
     add_sweep_arguments(study)
     return parser
@@ -443,11 +466,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
         accuracy = [load_accuracy(path) for path in args.accuracy]
     except AccuracyInputError as error:
         raise SceneError(str(error)) from None
+    studies = report_studies(scene["compare.studies"], args.study)
+    # compare.studies only chooses report sections: the runs are of the scene without it, so
+    # that adding a study to a report reuses every cached run (the cache key is the scene hash).
+    scene = scene.with_overrides(["compare.studies=[]"])
     name = Path(args.scene).stem
     out = args.out or Path("results") / f"compare-{name}"
     with atomic_directory(out, force=args.force) as work:
         comparison = compare_models(scene, _sweep_options(args))
-        write_report(comparison, work, accuracy)
+        write_report(comparison, work, accuracy, studies)
     for model, result in comparison.models.items():
         print(
             f"{model}: {threshold_sentence(result.threshold, result.units)}, {result.n_runs} runs"
@@ -460,6 +487,32 @@ def cmd_compare(args: argparse.Namespace) -> int:
             )
     print(f"report in {out}/index.html ({comparison.wall_seconds:.0f} s)")
     return 0
+
+
+def report_studies(from_scene: list[str], from_command_line: list[Path]) -> list:
+    """The study folders of ``foam compare``, read before any run (scene's first, no repeats).
+
+    Raises
+    ------
+    SceneError
+        For a folder that is missing or is no ``foam study`` output, naming the path and
+        whether it came from ``compare.studies`` or ``--study`` (exit status 2).
+    """
+    from .report.study_inputs import StudyInputError, load_study
+    from .scene import SceneError
+
+    named = [(Path(p), "compare.studies entry") for p in from_scene]
+    named += [(Path(p), "--study") for p in from_command_line]
+    seen, studies = set(), []
+    for path, origin in named:
+        if path.resolve() in seen:
+            continue
+        seen.add(path.resolve())
+        try:
+            studies.append(load_study(path, origin))
+        except StudyInputError as error:
+            raise SceneError(str(error)) from None
+    return studies
 
 
 def cmd_threshold(args: argparse.Namespace) -> int:
@@ -645,6 +698,14 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    if args.model is None:
+        args.model = "potts" if args.kind == "prefactor" else "vertex"
+    if args.knob and args.kind != "prefactor":
+        from .scene import SceneError
+
+        raise SceneError(f"--knob is not allowed in foam study {args.kind}: only in prefactor")
+    if args.kind == "prefactor":
+        return cmd_study_prefactor(args)
     if args.kind == "size":
         return cmd_study_size(args)
     if args.kind == "matched":
@@ -705,6 +766,35 @@ def cmd_study_matched(args: argparse.Namespace) -> int:
     print(study.table.to_string(index=False))
     print(matched_sentence(study))
     print(f"{study.cpu_seconds:.0f} CPU s; {out}/matched.csv")
+    return 0
+
+
+def cmd_study_prefactor(args: argparse.Namespace) -> int:
+    """Potts u_th and c against temperature, stencil order, resolution (foam study prefactor)."""
+    import shlex
+
+    from .outputs import atomic_directory
+    from .prefactor_outputs import ladder_sentence, study_sentence, write_prefactor
+    from .prefactor_study import (
+        PREFACTOR_KNOBS,
+        check_prefactor_scene,
+        parse_prefactor_knob,
+        prefactor_study,
+    )
+    from .scene import load_scene
+
+    scene = load_scene(args.scene, _overrides(args))
+    check_prefactor_scene(scene, args.model)
+    knobs = [parse_prefactor_knob(t, scene) for t in args.knob or list(PREFACTOR_KNOBS)]
+    out = args.out or Path("results") / f"study-prefactor-{Path(args.scene).stem}-potts"
+    with atomic_directory(out, force=args.force) as work:
+        study = prefactor_study(scene, knobs, _sweep_options(args))
+        write_prefactor(study, work, scene, "foam " + shlex.join(sys.argv[1:]))
+    for ladder in study.ladders:
+        print(ladder_sentence(ladder))
+    print(study_sentence(study, "u_threshold"))
+    print(study_sentence(study, "prefactor"))
+    print(f"{study.cpu_seconds:.0f} CPU s; {out}/prefactor.csv")
     return 0
 
 
@@ -775,11 +865,11 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_BAD_INPUT
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def _percent(fraction: float) -> str:
     """A relative uncertainty in per cent: 2 significant figures, never in e-notation."""
     value = 100.0 * fraction
     return f"{value:.0f}" if value >= 10 else f"{value:.2g}"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
