@@ -4,7 +4,9 @@
 that the :class:`~vertex.integrate.Stepper` calls (``time_step``, ``short_edges``, ``move``)
 and one ``evaluate`` for the geometry, force terms and friction; the numba kernels behind it
 are in :mod:`vertex.kernels_parallel`, which says why their results are the serial ones bit for
-bit. Each entry point sets numba's thread count for its call and puts the caller's back.
+bit. The common scene (line tension, then gas pressure, plate friction) is evaluated by the
+three fused passes of :mod:`vertex.kernels_fused` instead (same arrays, fewer regions). Each
+entry point sets numba's thread count for its call and puts the caller's back.
 """
 
 from __future__ import annotations
