@@ -63,8 +63,8 @@ def _bubble(
     ay = 0.0
     twice_area = 0.0
     n = 0
+    dx, dy = _half_edge_vector(edge_vectors, h)
     while True:
-        dx, dy = _half_edge_vector(edge_vectors, h)
         twice_area += ax * dy - ay * dx
         ax += dx
         ay += dy
@@ -84,6 +84,7 @@ def _bubble(
         h = following
         if h == start:
             break
+        dx, dy = nx, ny  # the next half-edge's vector, read once
     area = 0.5 * twice_area
     areas[f] = area
     p = gas_modulus * target_area[f] / area
