@@ -4,7 +4,9 @@
 that the :class:`~vertex.integrate.Stepper` calls (``time_step``, ``short_edges``, ``move``)
 and one ``evaluate`` for the geometry, force terms and friction; the numba kernels behind it
 are in :mod:`vertex.kernels_parallel`, which says why their results are the serial ones bit for
-bit. Each entry point sets numba's thread count for its call and puts the caller's back.
+bit. The common scene (line tension, then gas pressure, plate friction) is evaluated by the
+three fused passes of :mod:`vertex.kernels_fused` instead (same arrays, fewer regions). Each
+entry point sets numba's thread count for its call and puts the caller's back.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import numba
 import numpy as np
 
 from .kernels import CALLS
+from .kernels_fused import _bubbles, _films, _vertices
 from .kernels_parallel import (
     _clear,
     _gas_pressure,
@@ -63,6 +66,14 @@ class ThreadedKernels:
         from .forces import GasPressure, LineTension  # late: forces imports the serial kernels
         from .friction import PlateFriction
 
+        if (
+            len(terms) == 2
+            and type(terms[0]) is LineTension
+            and type(terms[1]) is GasPressure
+            and type(friction) is PlateFriction
+        ):
+            self._evaluate_fused(mesh, face_first, terms, friction, work)
+            return
         previous = self._enter()
         try:
             _clear(work.force, work.stiffness)
@@ -133,6 +144,53 @@ class ThreadedKernels:
                     work.velocity,
                     work.mobility,
                 )
+        finally:
+            numba.set_num_threads(previous)
+
+    def _evaluate_fused(self, mesh, face_first, terms, friction, work) -> None:
+        """Line tension, gas pressure and plate friction in three passes (vertex.kernels_fused)."""
+        for name in ("geometry", "tension", "gas_pressure"):
+            CALLS[name] += 1
+        CALLS["linear_friction" if friction.is_linear else "power_friction"] += 1
+        previous = self._enter()
+        try:
+            _films(
+                mesh.positions,
+                mesh.edge_vertices,
+                mesh.edge_shift,
+                mesh.box,
+                work.edge_vectors,
+                work.edge_lengths,
+            )
+            _bubbles(
+                work.edge_vectors,
+                face_first,
+                mesh.half_edge_next,
+                mesh.target_area,
+                terms[1].gas_modulus,
+                work.areas,
+                work.pressure,
+                work.half_edge_gradient,
+                work.face_gradient,
+            )
+            _vertices(
+                work.edge_vectors,
+                work.edge_lengths,
+                mesh.vertex_half_edges,
+                mesh.half_edge_face,
+                work.pressure,
+                work.face_gradient,
+                work.half_edge_gradient,
+                terms[0].line_tension,
+                friction.is_linear,
+                friction.coefficient,
+                friction.exponent,
+                friction.min_length,
+                work.force,
+                work.stiffness,
+                work.velocity,
+                work.mobility,
+            )
         finally:
             numba.set_num_threads(previous)
 
