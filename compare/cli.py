@@ -852,10 +852,14 @@ def main(argv: list[str] | None = None) -> int:
     from .scene import SceneError
     from .sweep import SweepConfigError, SweepError
     from .threshold import ThresholdNotBracketedError
+    from .worker_pool import kept_pool
 
     args = build_parser().parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
+        # One local worker pool for every batch of the command: each worker loads the kernels
+        # and keeps its relaxed foams once per command, not once per batch.
+        with kept_pool():
+            return COMMANDS[args.command](args)
     except (ThresholdNotBracketedError, SweepError, RunStoppedError) as error:
         # A run that failed is not bad input: status 1, and the finished runs stay cached.
         print(f"foam: error: {error}", file=sys.stderr)

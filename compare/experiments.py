@@ -27,6 +27,7 @@ from .scene import Scene
 from .sweep import RunSpec, run_many
 from .threshold import RunEvidence
 from .threshold_search import MeasuredThreshold, is_valid, measure_threshold
+from .worker_pool import kept_pool
 
 __all__ = [
     "SweepOptions",
@@ -255,6 +256,7 @@ def first_bracket(scene: Scene, model: str) -> tuple[float, float]:
     return guess / 2.0, guess * 2.0
 
 
+@kept_pool()  # the batches share one local pool (compare.worker_pool)
 def model_threshold(scene: Scene, model: str, options: SweepOptions) -> MeasuredThreshold:
     """Measure the migration threshold of ``model`` on ``scene`` (:mod:`compare.threshold_search`).
 
@@ -314,6 +316,7 @@ MIN_SIZES_FOR_EXPONENT = 4
 MIN_SIZE_SPAN_FOR_EXPONENT = 3.0
 
 
+@kept_pool()  # the batches share one local pool (compare.worker_pool)
 def size_scan(
     scene: Scene,
     model: str,
@@ -583,6 +586,7 @@ def compare_model(scene: Scene, model: str, options: SweepOptions) -> ModelCompa
     )
 
 
+@kept_pool()  # the batches share one local pool (compare.worker_pool)
 def compare_models(
     scene: Scene, options: SweepOptions, models: tuple[str, ...] = ("vertex", "potts")
 ) -> Comparison:

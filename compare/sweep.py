@@ -16,7 +16,10 @@ Backends
     children mid-flight, which can deadlock; ``spawn`` starts clean interpreters, which pay the
     imports once and then load numba's on-disk cache (kernels are ``cache=True``). A worker that
     dies (segfault, out of memory) breaks the whole pool; the runs then in flight are retried one
-    at a time so that only the run that kills its worker again is reported as failed.
+    at a time so that only the run that kills its worker again is reported as failed
+    (:mod:`compare.worker_pool`). Each call starts its own pool, unless it runs inside
+    :func:`kept_pool` (every ``foam`` command does): then the calls share one pool, whose
+    workers keep their loaded kernels and in-memory relaxed states from batch to batch.
 ``scheduler="tcp://host:port"`` (or a ``distributed.Client`` or a cluster object)
     dask.distributed, an optional dependency (``pip install 'foamflow[sweep]'``); ``workers`` is
     then ignored, the cluster decides. Results come back to this process, which writes the cache,
@@ -39,22 +42,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import copy
-import multiprocessing
 import os
 import pickle
 import time
 import traceback
 import warnings
-from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from concurrent.futures import (
-    ALL_COMPLETED,
-    FIRST_COMPLETED,
-    Future,
-    ProcessPoolExecutor,
-    wait,
-)
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from functools import cached_property
 from hashlib import sha256
@@ -67,6 +60,7 @@ from tqdm.auto import tqdm
 from . import relaxed
 from .cache import CacheStatus, RunCache, json_ready
 from .scene import Scene, resolve
+from .worker_pool import WORKER_DIED, kept_pool, pool_outcomes
 
 __all__ = [
     "RunSpec",
@@ -81,6 +75,8 @@ __all__ = [
     "CorruptCacheWarning",
     "default_cache_dir",
     "add_sweep_arguments",
+    "kept_pool",
+    "WORKER_DIED",
 ]
 
 Runner = Callable[[dict[str, Any], str], dict[str, Any]]
@@ -271,73 +267,29 @@ def _check_picklable(runner: Runner) -> None:
         ) from None
 
 
-def _broke(future: Future) -> bool:
-    return isinstance(future.exception(), BrokenProcessPool)
-
-
-WORKER_DIED = "the worker process died while running it (crash, out of memory, or killed)"
-
-
-def _pool_round(
-    specs: list[RunSpec],
-    runner: Runner,
-    workers: int,
-    suspects: list[RunSpec],
-    not_started: list[RunSpec],
-) -> Iterator[tuple[RunSpec, Outcome]]:
-    """Run ``specs`` on one spawn pool with at most ``workers`` runs in flight.
-
-    When a worker process dies the pool is broken and every run in it fails with
-    BrokenProcessPool, the innocent ones too. Keeping only ``workers`` runs in flight narrows the
-    suspects to those, which are put in ``suspects``; runs never submitted go to ``not_started``.
-    """
-    context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(specs)), mp_context=context)
-    waiting = deque(specs)
-    in_flight: dict[Future, RunSpec] = {}
-    try:
-        while waiting or in_flight:
-            broken = False
-            try:
-                while waiting and len(in_flight) < workers:
-                    spec = waiting[0]
-                    future = pool.submit(_execute, runner, spec.scene.to_dict(), spec.model)
-                    in_flight[future] = waiting.popleft()
-            except BrokenProcessPool:  # a worker died since the last wait
-                broken = True
-            finished, _ = wait(in_flight, return_when=ALL_COMPLETED if broken else FIRST_COMPLETED)
-            if not broken and any(_broke(future) for future in finished):
-                broken = True
-                finished, _ = wait(in_flight)  # the pool fails the other runs in flight at once
-            for future in finished:
-                spec = in_flight.pop(future)
-                if _broke(future):
-                    suspects.append(spec)
-                else:
-                    yield spec, _outcome(future)
-            if broken:
-                not_started.extend(waiting)
-                return
-    finally:
-        # On Ctrl-C (or the caller abandoning us) drop the queued runs instead of waiting for them.
-        pool.shutdown(wait=True, cancel_futures=True)
+def _execute_in_folder(
+    folder: str | None, runner: Runner, scene: dict[str, Any], model: str
+) -> Outcome:
+    """:func:`_execute` with the relaxed-state folder of this batch (a kept worker may have
+    started in an earlier batch, under another folder)."""
+    if folder is None:
+        os.environ.pop(relaxed.FOLDER_ENV, None)
+    else:
+        os.environ[relaxed.FOLDER_ENV] = folder
+    return _execute(runner, scene, model)
 
 
 def _process_pool(
     todo: list[RunSpec], runner: Runner, workers: int
 ) -> Iterator[tuple[RunSpec, Outcome]]:
-    queue = todo
-    while queue:
-        suspects: list[RunSpec] = []
-        not_started: list[RunSpec] = []
-        yield from _pool_round(queue, runner, workers, suspects, not_started)
-        for spec in suspects:
-            # Alone in its own pool, a run that kills its worker again is the culprit.
-            died: list[RunSpec] = []
-            yield from _pool_round([spec], runner, 1, died, [])
-            if died:
-                yield spec, ("error", f"BrokenProcessPool: {WORKER_DIED}", "")
-        queue = not_started
+    folder = relaxed.cache_folder()
+    folder_text = None if folder is None else str(folder)
+    return pool_outcomes(
+        todo,
+        _execute_in_folder,
+        lambda spec: (folder_text, runner, spec.scene.to_dict(), spec.model),
+        workers,
+    )
 
 
 def _dask_client(distributed: Any, scheduler: Any) -> tuple[Any, bool]:
