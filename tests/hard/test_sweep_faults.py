@@ -18,6 +18,7 @@ import pytest
 from compare.cache import RunCache
 from compare.scene import load_scene
 from compare.sweep import RunSpec, SweepError, run_many
+from compare.worker_pool import kept_pool
 
 CALLS = "FOAMFLOW_TEST_FAULT_CALLS"
 DOOMED_SEED = 2
@@ -96,6 +97,28 @@ def test_a_worker_that_dies_twice_is_reported_failed_in_the_results(calls, tmp_p
     with pytest.raises(SweepError, match="worker process died") as raised:
         run_many(doomed, workers=2, cache_dir=cache, runner=always_dies_runner, progress=False)
     assert raised.value.stats.cached == 3 and raised.value.stats.failed == 1
+
+
+def test_in_a_kept_pool_a_dead_worker_is_retried_once_and_later_batches_still_run(calls):
+    """The pool kept across batches (every foam command) handles a death as a pool per batch
+    does: one retry alone, then failed; the broken pool is replaced for the next batch."""
+    with kept_pool():
+        # A transient death (the first attempt of seed 2): its retry succeeds.
+        results = run_many(_specs(), workers=2, runner=dies_once_runner, progress=False)
+        assert [r["seed"] for r in results] == [0, 1, 2, 3] and results.stats.failed == 0
+        assert _attempts(calls, DOOMED_SEED) == 2
+        # A run that kills every worker: tried once more alone, then reported failed.
+        doomed = run_many(
+            _specs((DOOMED_SEED, 9)), workers=2, runner=always_dies_runner, progress=False,
+            on_failure="report",
+        )  # fmt: skip
+        assert _attempts(calls, DOOMED_SEED) == 4
+        assert [r["verdict"] for r in doomed] == ["failed", "plug"]
+        assert "worker process died" in doomed[0]["invalid_reason"]
+        # The broken pool was replaced: the next batch runs, each run once.
+        later = run_many(_specs((4, 5, 6)), workers=2, runner=always_dies_runner, progress=False)
+        assert [r["seed"] for r in later] == [4, 5, 6] and later.stats.failed == 0
+    assert all(_attempts(calls, seed) == 1 for seed in (4, 5, 6))
 
 
 def test_a_complete_cached_result_is_never_overwritten(tmp_path):
