@@ -343,6 +343,9 @@ def _write_run(work: Path, result, model: str, name: str) -> None:
 
 
 def _interrupt(signum: int, _frame) -> None:
+    from .worker_pool import interrupt_workers
+
+    interrupt_workers()  # SIGTERM reaches only this process; Ctrl-C reached the workers too
     raise KeyboardInterrupt(f"signal {signum}")
 
 
@@ -362,7 +365,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if every is not None and (resume or partial_folder(out)).exists():
             folder = resume or partial_folder(out)
             kept = f"; its checkpoints are kept: continue with `foam run --resume {folder}`"
-        print(f"foam: interrupted ({error or 'Ctrl-C'}){kept}", file=sys.stderr)
+        print(f"foam: interrupted ({str(error) or 'Ctrl-C'}){kept}", file=sys.stderr)
         return 130
     finally:
         signal.signal(signal.SIGTERM, previous)
@@ -855,11 +858,17 @@ def main(argv: list[str] | None = None) -> int:
     from .worker_pool import kept_pool
 
     args = build_parser().parse_args(argv)
+    # SIGTERM (a scheduler, `timeout`) unwinds like Ctrl-C: output folders are left complete or
+    # not at all, and the workers stop with this process.
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         # One local worker pool for every batch of the command: each worker loads the kernels
         # and keeps its relaxed foams once per command, not once per batch.
         with kept_pool():
             return COMMANDS[args.command](args)
+    except KeyboardInterrupt as error:
+        print(f"foam: interrupted ({str(error) or 'Ctrl-C'})", file=sys.stderr)
+        return 130
     except (ThresholdNotBracketedError, SweepError, RunStoppedError) as error:
         # A run that failed is not bad input: status 1, and the finished runs stay cached.
         print(f"foam: error: {error}", file=sys.stderr)
@@ -867,6 +876,8 @@ def main(argv: list[str] | None = None) -> int:
     except (SceneError, OutputExists, SweepConfigError) as error:
         print(f"foam: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _percent(fraction: float) -> str:

@@ -24,6 +24,8 @@ Examples
 from __future__ import annotations
 
 import multiprocessing
+import os
+import signal
 from collections import deque
 from collections.abc import Callable, Iterator
 from concurrent.futures import ALL_COMPLETED, FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -31,7 +33,7 @@ from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
-__all__ = ["LocalPool", "kept_pool", "pool_outcomes", "WORKER_DIED"]
+__all__ = ["LocalPool", "kept_pool", "pool_outcomes", "interrupt_workers", "WORKER_DIED"]
 
 WORKER_DIED = "the worker process died while running it (crash, out of memory, or killed)"
 
@@ -62,6 +64,7 @@ class LocalPool:
         if self._executor is None:
             context = multiprocessing.get_context("spawn")
             self._executor = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+            _LIVE.add(self)
         return self._executor
 
     def discard(self) -> None:
@@ -69,6 +72,31 @@ class LocalPool:
         if self._executor is not None:
             executor, self._executor = self._executor, None
             executor.shutdown(wait=True, cancel_futures=True)
+        _LIVE.discard(self)
+
+    def process_ids(self) -> list[int]:
+        """The worker processes now alive (none before the first run or after discard)."""
+        # ProcessPoolExecutor has no public list of its processes before Python 3.14.
+        processes = getattr(self._executor, "_processes", None) or {}
+        return [pid for pid, process in list(processes.items()) if process.is_alive()]
+
+
+_LIVE: set[LocalPool] = set()  # every pool with processes, for interrupt_workers
+
+
+def interrupt_workers() -> None:
+    """Send SIGINT to every worker of this process's pools, as a terminal's Ctrl-C does.
+
+    For SIGTERM, which reaches this process only: a worker then stops its run like on Ctrl-C
+    (its ``finally`` blocks remove its temporary files) instead of finishing it, or outliving
+    this process when it is killed.
+    """
+    for pool in list(_LIVE):
+        for pid in pool.process_ids():
+            try:
+                os.kill(pid, signal.SIGINT)
+            except ProcessLookupError:  # it ended meanwhile
+                pass
 
 
 _KEPT: list[LocalPool] = []  # the pool of the outermost kept_pool() block, once started

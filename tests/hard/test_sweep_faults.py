@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import subprocess
+import sys
+import time
 import uuid
 from pathlib import Path
 
@@ -154,3 +158,56 @@ def test_a_sweep_returns_the_cached_result_that_was_there_first(tmp_path, monkey
     assert results[0]["verdict"] == "migrating"
     stored = json.loads(RunCache(tmp_path).path(specs[0].key).read_text())
     assert stored["summary"] == results[0]
+
+
+def _children(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` and that have not ended (zombies count as ended)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # it ended meanwhile
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _running(pids: list[int]) -> list[int]:
+    alive = []
+    for pid in pids:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            alive.append(pid)
+    return alive
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc (Linux)")
+def test_sigterm_during_a_threshold_search_stops_the_workers_and_leaves_no_temporary(tmp_path):
+    """SIGTERM reaches only the parent: it must unwind like Ctrl-C (exit status 130), stop the
+    kept pool's workers instead of leaving them running, and leave no half-written folder."""
+    out, cache = tmp_path / "out" / "threshold", tmp_path / "cache"
+    arguments = ["threshold", "quick", "--model", "vertex", "--workers", "2", "--out", str(out)]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    process = subprocess.Popen(
+        [sys.executable, "-m", "compare", *arguments, "--cache-dir", str(cache)],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 180
+    # Once a run is cached the workers are busy with the next ones.
+    while not list(cache.glob("*.json")) and process.poll() is None:
+        assert time.monotonic() < deadline, "no run finished in 180 s"
+        time.sleep(0.05)
+    workers = _children(process.pid)
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130 and "interrupted (signal 15)" in stderr
+    deadline = time.monotonic() + 10
+    while _running(workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert workers and not _running(workers)
+    assert not out.exists() and not list(tmp_path.glob("out/.*"))  # no temporary output
+    assert not [p.name for p in cache.rglob(".*")]  # no temporary run or relaxed-state file
