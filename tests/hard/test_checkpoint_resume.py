@@ -38,21 +38,36 @@ def _outputs(folder: Path) -> tuple[dict, str, str]:
     summary = json.loads((folder / "summary.json").read_text())
     for key in WALL_KEYS:
         summary.pop(key)
+    # Where the relaxed start came from (computed, or reused from this process's memory, as
+    # the resume in this process reuses the reference's) is not part of the run's identity.
+    summary.pop("relax_reused", None)
+    if isinstance(summary.get("relax"), dict):
+        summary["relax"] = {k: v for k, v in summary["relax"].items() if k != "reused"}
     trajectory = (folder / "trajectory.csv").read_text()
     return summary, trajectory, (folder / "t1_events.csv").read_text()
 
 
-def _kill_after_a_checkpoint(arguments: list[str], out: Path, latest: float) -> None:
-    """Start ``foam`` and SIGKILL it at a random moment (up to ``latest`` s) after its first
-    checkpoint; fail if it finished first."""
+def _kill_after_a_checkpoint(arguments: list[str], out: Path, at_random: bool) -> None:
+    """Start ``foam`` and SIGKILL it after its first checkpoint (``at_random``: at a random
+    moment within one checkpoint interval after its second one, the interval measured on this
+    run, so neither numba's compilation nor the machine's load can make it finish first);
+    fail if it finished first."""
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     process = subprocess.Popen([sys.executable, "-m", "compare", *arguments], env=env)
     checkpoint = partial_folder(out) / CHECKPOINT_FILE
     deadline = time.monotonic() + 120
-    while not checkpoint.exists() and process.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.01)
-    delay = np.random.default_rng().uniform(0.0, latest)
-    time.sleep(delay)
+
+    def wait_for(condition) -> None:
+        while not condition() and process.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
+
+    wait_for(checkpoint.exists)
+    if at_random:
+        first = time.monotonic()
+        written = checkpoint.stat().st_mtime_ns if checkpoint.exists() else 0
+        wait_for(lambda: checkpoint.exists() and checkpoint.stat().st_mtime_ns != written)
+        interval = time.monotonic() - first
+        time.sleep(np.random.default_rng().uniform(0.0, interval))
     process.send_signal(signal.SIGKILL)
     process.wait()
     assert process.returncode == -signal.SIGKILL, "the run ended before it could be killed"
@@ -63,13 +78,11 @@ def _kill_after_a_checkpoint(arguments: list[str], out: Path, latest: float) -> 
 def test_a_killed_run_resumes_to_the_uninterrupted_outputs(model, tmp_path):
     reference = tmp_path / "reference"
     settings = CASES[model][:2]
-    start = time.perf_counter()
     assert main(_command(model, reference, *settings)) == 0
-    wall = time.perf_counter() - start
     killed = tmp_path / "killed"
-    # Killed within the first ~40 % of the reference's wall time after the first checkpoint:
-    # the run (with an interpreter to start) cannot have finished by then.
-    _kill_after_a_checkpoint(_command(model, killed, *CASES[model]), killed, 0.4 * wall)
+    # Killed within one checkpoint interval after its second checkpoint, of 16 (vertex) or 20
+    # (Potts): the run cannot have finished by then.
+    _kill_after_a_checkpoint(_command(model, killed, *CASES[model]), killed, at_random=True)
     saved = json.loads((partial_folder(killed) / RESUME_FILE).read_text())
     assert saved["model"] == model
     assert main(["run", "--resume", str(partial_folder(killed)), "--quiet"]) == 0
@@ -86,7 +99,7 @@ def unfinished(tmp_path_factory):
     """The partial folder of a vertex run killed after its first checkpoint."""
     out = tmp_path_factory.mktemp("resume") / "run"
     arguments = _command("vertex", out, "--set", "run.duration=8", "--checkpoint-every", "0.5")
-    _kill_after_a_checkpoint(arguments, out, 0.0)
+    _kill_after_a_checkpoint(arguments, out, at_random=False)
     return partial_folder(out)
 
 
