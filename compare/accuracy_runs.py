@@ -46,9 +46,15 @@ def _warm_up(scene: Scene, model: str) -> None:
     from .api import run
 
     # Relaxation on (its kernels are other specialisations: the Potts relaxation compiles the
-    # drive term out), but only a few of its steps.
+    # drive term out), but only a few of its steps, on a 4 x 4 foam without the LB: on the
+    # scene's own foam, 20 relaxation steps leave the LB uninflated and its pressure drives a
+    # T1 avalanche at the step floor (the default scene's warm-up, implicit gas, ran for more
+    # than 6 CPU minutes).
     short = scene.with_overrides(
         [
+            "foam.nx=4",
+            "foam.ny=4",
+            "large_bubble=off",
             "run.duration=0.05",
             "run.transient=0.0",
             "run.samples=10",
