@@ -86,11 +86,6 @@ def write_size_study(
     study: SizeStudy, folder: Path, scene: Scene, model: str, command: str
 ) -> None:
     """Write the CSV, the JSON (command, scene, CPU and wall seconds) and the figure."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     study.table.to_csv(folder / "size_scan.csv", index=False)
     write_json(
         folder / "size_scan.json",
@@ -105,12 +100,7 @@ def write_size_study(
             "scene": scene.to_dict(),
         },
     )
-    fig, ax = plt.subplots(figsize=(7, 5), dpi=110)
-    _draw(ax, study, model)
-    ax.set_title(f"{model}: threshold against LB size, box {study.box_per_diameter:.2f} D long")
-    fig.tight_layout()
-    fig.savefig(folder / "size_scan.png")
-    plt.close(fig)
+    _write_figure(study, folder, model)
 
 
 def refit_written_study(folder: Path) -> SizeStudy:
@@ -127,7 +117,6 @@ def refit_written_study(folder: Path) -> SizeStudy:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import pandas as pd
 
     from .size_study import fit_size_exponent
@@ -155,12 +144,19 @@ def refit_written_study(folder: Path) -> SizeStudy:
     record["summary"] = exponent_sentence(study)
     record["refitted_by_rules_of"] = "compare.size_study.fit_size_exponent, after the study ran"
     write_json(folder / "size_scan.json", record)
+    _write_figure(study, folder, record["model"])
+    return study
+
+
+def _write_figure(study: SizeStudy, folder: Path, model: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(figsize=(7, 5), dpi=110)
-    _draw(ax, study, record["model"])
-    ax.set_title(
-        f"{record['model']}: threshold against LB size, box {study.box_per_diameter:.2f} D long"
-    )
+    _draw(ax, study, model)
+    ax.set_title(f"{model}: threshold against LB size, box {study.box_per_diameter:.2f} D long")
     fig.tight_layout()
     fig.savefig(folder / "size_scan.png")
     plt.close(fig)
-    return study

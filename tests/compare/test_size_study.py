@@ -180,3 +180,25 @@ def test_parse_area_ratios():
     assert size_study.parse_area_ratios("4,7,12") == [4.0, 7.0, 12.0]
     with pytest.raises(SceneError, match="> 1"):
         size_study.parse_area_ratios("1,4")
+
+
+def test_a_written_study_refitted_says_what_the_rules_say_now(tmp_path):
+    """The committed Potts scan (6 thresholds over 3.46x, chi2/dof = 3.09 over 4) was written
+    with a widened interval; refitted in place it has no fit, the reason in its summary, and
+    its thresholds and CPU time unchanged."""
+    import json
+    import shutil
+    from pathlib import Path
+
+    from compare.size_outputs import refit_written_study
+
+    source = Path(__file__).resolve().parents[2] / "docs" / "studies" / "size-potts-quick"
+    folder = tmp_path / "scan"
+    shutil.copytree(source, folder)
+    before = json.loads((folder / "size_scan.json").read_text())
+    study = refit_written_study(folder)
+    after = json.loads((folder / "size_scan.json").read_text())
+    assert study.fit is None and "reject a single power law" in study.reason
+    assert after["fit"] is None and after["summary"] == f"no exponent: {study.reason}"
+    assert after["rows"] == before["rows"] and after["cpu_seconds"] == before["cpu_seconds"]
+    assert "chi2/dof = 3.09 over 4" in study.reason
