@@ -11,7 +11,7 @@ from .matched import Agreement, MatchedStudy
 from .outputs import write_json
 from .scene import Scene
 
-__all__ = ["matched_sentence", "offset_clause", "write_matched"]
+__all__ = ["matched_sentence", "resolution_clauses", "write_matched"]
 
 
 # An agreement of thresholds whose combined 95 % interval spans more than this factor is
@@ -29,31 +29,55 @@ def _verdict(agreement: Agreement, what: str, log_units: bool) -> str:
         f"{what}: chi2/dof = {agreement.chi2_per_dof:.2f} over {agreement.dof}, "
         f"p = {agreement.p_value:.2g}: they {word}"
     )
-    resolution = agreement.resolution
-    if not np.isfinite(resolution):
+    return text + resolution_clauses(
+        agreement.agree,
+        agreement.resolution,
+        agreement.offset,
+        agreement.offset_stderr,
+        log_units,
+    )
+
+
+def resolution_clauses(
+    agree: bool,
+    resolution: float | None,
+    offset: float | None,
+    offset_stderr: float | None,
+    log_units: bool,
+) -> str:
+    """What an agreement can resolve, appended to its verdict ("" for what was not recorded).
+
+    "; a ratio (log units) or a common offset within ``resolution`` is not resolved", with
+    ", so the agreement is not a measurement" when the models agree through intervals wider
+    than :data:`RESOLVED_THRESHOLD_FACTOR` (thresholds) or :data:`RESOLVED_CURVE_OFFSET`
+    (curves); then "; but a common offset ... is resolved (z sigma)" beyond 1.96 sigma.
+    """
+    text = ""
+    if _finite(resolution):
+        if log_units:
+            factor = float(np.exp(resolution))
+            text += f"; a ratio within x{factor:.2f} is not resolved"
+            coarse = factor > RESOLVED_THRESHOLD_FACTOR
+        else:
+            text += f"; a common offset below {resolution:.3f} is not resolved"
+            coarse = resolution > RESOLVED_CURVE_OFFSET
+        if agree and coarse:
+            text += ", so the agreement is not a measurement"
+    if not (_finite(offset) and _finite(offset_stderr) and offset_stderr > 0):
+        return text
+    z = abs(offset) / offset_stderr
+    if z <= 1.959963984540054:
         return text
     if log_units:
-        factor = float(np.exp(resolution))
-        text += f" (a ratio within x{factor:.2f} is not resolved)"
-        coarse = factor > RESOLVED_THRESHOLD_FACTOR
-    else:
-        text += f" (a common offset below {resolution:.3f} is not resolved)"
-        coarse = resolution > RESOLVED_CURVE_OFFSET
-    if agreement.agree and coarse:
-        text += ", so the agreement is not a measurement"
-    return text + offset_clause(agreement.offset, agreement.offset_stderr, log_units)
+        return text + f"; but a common ratio of x{np.exp(offset):.2f} is resolved ({z:.1f} sigma)"
+    return (
+        text + f"; but a common offset of {offset:+.3f} +- {offset_stderr:.3f} is resolved "
+        f"({z:.1f} sigma)"
+    )
 
 
-def offset_clause(offset: float, stderr: float, log_units: bool) -> str:
-    """ "; but a common offset ... is resolved (z sigma)" when it is beyond 1.96 sigma, else ""."""
-    if not (np.isfinite(offset) and np.isfinite(stderr) and stderr > 0):
-        return ""
-    z = abs(offset) / stderr
-    if z <= 1.959963984540054:
-        return ""
-    if log_units:
-        return f"; but a common ratio of x{np.exp(offset):.2f} is resolved ({z:.1f} sigma)"
-    return f"; but a common offset of {offset:+.3f} +- {stderr:.3f} is resolved ({z:.1f} sigma)"
+def _finite(value: object) -> bool:
+    return isinstance(value, (int, float)) and bool(np.isfinite(value))
 
 
 def matched_sentence(study: MatchedStudy) -> str:

@@ -12,10 +12,9 @@ matched and prefactor studies here.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
-from ..matched_outputs import RESOLVED_CURVE_OFFSET, RESOLVED_THRESHOLD_FACTOR, offset_clause
+from ..matched_outputs import resolution_clauses
 from . import html
 from .box_section import box_section
 from .size_section import size_section
@@ -42,21 +41,13 @@ def agreement_verdict(agreement: dict[str, Any] | None, log_units: bool = False)
         f"chi2/dof = {number(agreement['chi2_per_dof'], 3)} over {agreement['dof']} dof, "
         f"p = {number(agreement['p_value'], 2)}: {word} (p >= {AGREEMENT_LEVEL:g} agrees)"
     )
-    resolution = agreement.get("resolution")
-    if isinstance(resolution, (int, float)) and math.isfinite(resolution):
-        if log_units:
-            factor = math.exp(resolution)
-            text += f"; a ratio within x{factor:.2f} is not resolved"
-            coarse = factor > RESOLVED_THRESHOLD_FACTOR
-        else:
-            text += f"; a common offset below {resolution:.3f} is not resolved"
-            coarse = resolution > RESOLVED_CURVE_OFFSET
-        if agreement["agree"] and coarse:
-            text += ", so the agreement is not a measurement"
-    offset, stderr = agreement.get("offset"), agreement.get("offset_stderr")
-    if isinstance(offset, (int, float)) and isinstance(stderr, (int, float)):
-        text += offset_clause(float(offset), float(stderr), log_units)
-    return text
+    return text + resolution_clauses(
+        bool(agreement["agree"]),
+        agreement.get("resolution"),
+        agreement.get("offset"),
+        agreement.get("offset_stderr"),
+        log_units,
+    )
 
 
 def _agreement_table(agreements: dict[str, Any]) -> Table:
