@@ -10,13 +10,13 @@ from typing import Any
 
 import numpy as np
 
+from .accuracy_report import CSV_COLUMNS  # the accuracy format, one list
 from .outputs import write_json
 from .prefactor_study import LATTICE, PrefactorLadder, PrefactorStudy, prefactor_table
 from .scene import Scene
 
 __all__ = ["ladder_sentence", "study_sentence", "write_prefactor"]
 
-CSV_COLUMNS = ["model", "knob", "setting", "observable", "value", "stderr", "error", "cpu_seconds"]
 SYMBOL = {"u_threshold": "u_th = v_th / V*", "prefactor": "c (eq anal_approx)"}
 
 

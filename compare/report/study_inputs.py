@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..accuracy_report import CSV_COLUMNS
+
 __all__ = ["StudyInput", "StudyInputError", "load_study", "STUDY_FILES", "PREFACTOR_COLUMNS"]
 
 # The JSON that names each kind of study, and the figure its command writes beside it.
@@ -35,16 +37,7 @@ REQUIRED = {
     "matched": ("command", "cpu_seconds", "rows", "agreements"),
     "prefactor": ("command", "cpu_seconds"),
 }
-PREFACTOR_COLUMNS = (
-    "model",
-    "knob",
-    "setting",
-    "observable",
-    "value",
-    "stderr",
-    "error",
-    "cpu_seconds",
-)
+PREFACTOR_COLUMNS = tuple(CSV_COLUMNS)  # the accuracy format (compare.accuracy_report)
 
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
