@@ -122,6 +122,12 @@ def refit_written_study(folder: Path) -> SizeStudy:
     from .size_study import fit_size_exponent
 
     folder = Path(folder)
+    missing = [n for n in ("size_scan.json", "size_scan.csv") if not (folder / n).is_file()]
+    if missing:
+        raise ValueError(
+            f"folder = {str(folder)!r} is not allowed: it has no {', '.join(missing)} "
+            "(a `foam study size` output folder is needed)"
+        )
     record = json.loads((folder / "size_scan.json").read_text())
     table = pd.read_csv(folder / "size_scan.csv")
     fit, reason = fit_size_exponent(table["size_ratio"], table["v_threshold"], table["log_sigma"])

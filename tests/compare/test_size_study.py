@@ -202,3 +202,11 @@ def test_a_written_study_refitted_says_what_the_rules_say_now(tmp_path):
     assert after["fit"] is None and after["summary"] == f"no exponent: {study.reason}"
     assert after["rows"] == before["rows"] and after["cpu_seconds"] == before["cpu_seconds"]
     assert "chi2/dof = 3.09 over 4" in study.reason
+
+
+def test_refitting_a_folder_that_is_no_size_study_names_it_and_writes_nothing(tmp_path):
+    from compare.size_outputs import refit_written_study
+
+    with pytest.raises(ValueError, match="size_scan.json, size_scan.csv"):
+        refit_written_study(tmp_path)
+    assert list(tmp_path.iterdir()) == []
