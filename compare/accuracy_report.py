@@ -16,14 +16,14 @@ import numpy as np
 import pandas as pd
 
 from .accuracy import AccuracyStudy, Ladder, machine_load
-from .outputs import write_json
+from .outputs import ACCURACY_CSV_COLUMNS, write_json
 from .report import html
 from .report.figures import new_figure, png_base64
 from .report.tables import Table, number
 
 __all__ = ["accuracy_table", "write_accuracy", "choice_sentence"]
 
-CSV_COLUMNS = ["model", "knob", "setting", "observable", "value", "stderr", "error", "cpu_seconds"]
+CSV_COLUMNS = ACCURACY_CSV_COLUMNS
 PHYSICS_NOTE = (
     "Physics keys are not ladders here: epsilon (effects.t1.epsilon, the liquid fraction of the "
     "films), the Potts temperature (it decides whether the foam is frozen or flows), v0, the "

@@ -17,6 +17,19 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+# The columns every accuracy-format CSV starts with (`foam accuracy`, `foam study prefactor`),
+# and what the report's study reader requires of them.
+ACCURACY_CSV_COLUMNS = [
+    "model",
+    "knob",
+    "setting",
+    "observable",
+    "value",
+    "stderr",
+    "error",
+    "cpu_seconds",
+]
+
 __all__ = ["atomic_directory", "write_json", "write_atomically", "make_folder", "OutputExists"]
 
 

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .accuracy_report import CSV_COLUMNS  # the accuracy format, one list
+from .outputs import ACCURACY_CSV_COLUMNS as CSV_COLUMNS
 from .outputs import write_json
 from .prefactor_study import LATTICE, PrefactorLadder, PrefactorStudy, prefactor_table
 from .scene import Scene

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..accuracy_report import CSV_COLUMNS
+from ..outputs import ACCURACY_CSV_COLUMNS
 
 __all__ = ["StudyInput", "StudyInputError", "load_study", "STUDY_FILES", "PREFACTOR_COLUMNS"]
 
@@ -37,7 +37,7 @@ REQUIRED = {
     "matched": ("command", "cpu_seconds", "rows", "agreements"),
     "prefactor": ("command", "cpu_seconds"),
 }
-PREFACTOR_COLUMNS = tuple(CSV_COLUMNS)  # the accuracy format (compare.accuracy_report)
+PREFACTOR_COLUMNS = tuple(ACCURACY_CSV_COLUMNS)
 
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
