@@ -15,6 +15,8 @@ from pathlib import Path
 from .outputs import OutputExists
 
 EXIT_BAD_INPUT = 2
+# The LB sizes of `foam study size` without --area-ratios (nor --extend).
+DEFAULT_AREA_RATIOS = "4,7,12,20,35,60,100"
 
 
 def _scene_args(parser: argparse.ArgumentParser, optional_scene: bool = False) -> None:
@@ -132,8 +134,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     study.add_argument(
         "--area-ratios",
-        default="4,7,12,20,35,60,100",
-        help="size: LB areas in small-bubble areas, increasing",
+        default=None,
+        help=f"size: LB areas in small-bubble areas, increasing (default: {DEFAULT_AREA_RATIOS}; "
+        "with --extend: none, only the written studies are joined)",
+    )
+    study.add_argument(
+        "--extend",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="DIR",
+        help="size: join the rows of the size study written in DIR (same scene, model, seed, "
+        "box scaling) to the sizes computed now, one study fitted by today's rules; a size in "
+        "both is kept from the computation and the two compared (repeatable; the first DIR "
+        "that has a size keeps it)",
     )
     study.add_argument(
         "--box-per-diameter",
@@ -707,6 +721,10 @@ def cmd_study(args: argparse.Namespace) -> int:
         from .scene import SceneError
 
         raise SceneError(f"--knob is not allowed in foam study {args.kind}: only in prefactor")
+    if args.extend and args.kind != "size":
+        from .scene import SceneError
+
+        raise SceneError(f"--extend is not allowed in foam study {args.kind}: only in size")
     if args.kind == "prefactor":
         return cmd_study_prefactor(args)
     if args.kind == "size":
@@ -717,37 +735,65 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 
 def cmd_study_size(args: argparse.Namespace) -> int:
-    """Threshold against LB size in boxes scaled with the LB (foam study size)."""
+    """Threshold against LB size in boxes scaled with the LB (foam study size [--extend])."""
     import shlex
 
     from .outputs import atomic_directory
     from .scene import SceneError, load_scene
+    from .size_extend import combine_size_studies, read_extensions
     from .size_outputs import exponent_sentence, write_size_study
-    from .size_study import parse_area_ratios, scene_box_per_diameter, size_study, sized_scene
+    from .size_study import (
+        friction_alpha,
+        parse_area_ratios,
+        scene_box_per_diameter,
+        size_study,
+        sized_scene,
+    )
 
     scene = load_scene(args.scene, _overrides(args))
-    ratios = parse_area_ratios(args.area_ratios)
+    if args.area_ratios is None:
+        ratios = [] if args.extend else parse_area_ratios(DEFAULT_AREA_RATIOS)
+    else:
+        ratios = parse_area_ratios(args.area_ratios, minimum=1 if args.extend else 2)
     k = args.box_per_diameter if args.box_per_diameter is not None else None
     if args.check_box is not None and not args.check_box > 1.0:
         raise SceneError(f"--check-box = {args.check_box!r} is not allowed: expected > 1")
+    if args.check_box is not None and not ratios:
+        raise SceneError("--check-box is not allowed without computed sizes (--area-ratios)")
+    k_used = scene_box_per_diameter(scene) if k is None else k
     for ratio in ratios:  # bad sizes exit 2 before any run
-        sized_scene(scene, ratio, scene_box_per_diameter(scene) if k is None else k)
+        sized_scene(scene, ratio, k_used)
+    scale_pressure = not args.fixed_pressure
+    # The written studies are read and checked before any run and before --out exists.
+    written = read_extensions(args.extend, scene, args.model, k_used, scale_pressure)
     out = args.out or Path("results") / f"study-size-{Path(args.scene).stem}-{args.model}"
     with atomic_directory(out, force=args.force) as work:
-        study = size_study(
-            scene,
-            args.model,
-            ratios,
-            _sweep_options(args),
-            k,
-            not args.fixed_pressure,
-            check_box=args.check_box,
+        study = (
+            size_study(
+                scene,
+                args.model,
+                ratios,
+                _sweep_options(args),
+                k,
+                scale_pressure,
+                check_box=args.check_box,
+            )
+            if ratios
+            else None
         )
+        if written:
+            study = combine_size_studies(study, written, friction_alpha(scene, args.model), k_used)
         write_size_study(study, work, scene, args.model, "foam " + shlex.join(sys.argv[1:]))
     columns = ["area_ratio", "size_ratio", "nx", "ny", "v_threshold", "relative_uncertainty"]
-    print(study.table[columns + ["lb_relative_velocity"]].to_string(index=False))
+    columns += ["lb_relative_velocity"] + (["source"] if written else [])
+    print(study.table[columns].to_string(index=False))
+    for repeat in study.repeats:
+        print(
+            f"LB {repeat['area_ratio']:g} measured twice: {repeat['verdict']}, {repeat['detail']}"
+        )
     print(exponent_sentence(study))
-    print(f"{study.cpu_seconds:.0f} CPU s; {out}/size_scan.csv")
+    parts = " + ".join(f"{p['cpu_seconds']:.0f} ({p['source']})" for p in study.cpu_parts)
+    print(f"{study.cpu_seconds:.0f} CPU s{' = ' + parts if parts else ''}; {out}/size_scan.csv")
     return 0
 
 

@@ -11,13 +11,37 @@ from .outputs import write_json
 from .scene import Scene
 from .size_study import SizeStudy
 
-__all__ = ["exponent_sentence", "refit_written_study", "write_size_study"]
+__all__ = [
+    "exponent_sentence",
+    "read_written_study",
+    "refit_written_study",
+    "repeat_warnings",
+    "write_size_study",
+]
 
 UNITS = {"vertex": "m/s", "potts": "pixel/MCS"}
 
 
+def repeat_warnings(study: SizeStudy) -> list[str]:
+    """One loud line per LB size whose repeated measurements disagree (``study.repeats``)."""
+    return [
+        f"REPRODUCIBILITY: LB {r['area_ratio']:g} {r['verdict']}: {r['detail']}"
+        for r in study.repeats
+        if not r["agree"]
+    ]
+
+
 def exponent_sentence(study: SizeStudy) -> str:
-    """One line: the exponent with its interval and each prediction in sigmas, or the reason."""
+    """One line: the exponent with its interval and each prediction in sigmas, or the reason.
+
+    Repeated sizes that disagree (an extended study, :mod:`compare.size_extend`) come first.
+    """
+    warnings = "; ".join(repeat_warnings(study))
+    sentence = _fit_sentence(study)
+    return f"{warnings}; {sentence}" if warnings else sentence
+
+
+def _fit_sentence(study: SizeStudy) -> str:
     fit = study.fit
     if fit is None:
         return f"no exponent: {study.reason}"
@@ -112,24 +136,14 @@ def refit_written_study(folder: Path) -> SizeStudy:
     The JSON keeps its command, scene and CPU time and gains ``refitted_by_rules_of``, which
     records that this happened.
     """
-    import json
-
     import matplotlib
 
     matplotlib.use("Agg")
-    import pandas as pd
 
     from .size_study import fit_size_exponent
 
     folder = Path(folder)
-    missing = [n for n in ("size_scan.json", "size_scan.csv") if not (folder / n).is_file()]
-    if missing:
-        raise ValueError(
-            f"folder = {str(folder)!r} is not allowed: it has no {', '.join(missing)} "
-            "(a `foam study size` output folder is needed)"
-        )
-    record = json.loads((folder / "size_scan.json").read_text())
-    table = pd.read_csv(folder / "size_scan.csv")
+    record, table = read_written_study(folder)
     fit, reason = fit_size_exponent(table["size_ratio"], table["v_threshold"], table["log_sigma"])
     predictions = {
         name: fit.against(value["predicted"]) if fit else {"predicted": value["predicted"]}
@@ -145,6 +159,9 @@ def refit_written_study(folder: Path) -> SizeStudy:
         box_checks=record.get("box_checks", []),
         cpu_seconds=record["cpu_seconds"],
         wall_seconds=record["wall_seconds"],
+        extended=record.get("extended", []),
+        repeats=record.get("repeats", []),
+        cpu_parts=record.get("cpu_parts", []),
     )
     record.update(study.to_dict())
     record["summary"] = exponent_sentence(study)
@@ -152,6 +169,37 @@ def refit_written_study(folder: Path) -> SizeStudy:
     write_json(folder / "size_scan.json", record)
     _write_figure(study, folder, record["model"])
     return study
+
+
+def read_written_study(folder: Path) -> tuple[dict[str, Any], Any]:
+    """The JSON record and the CSV table (a DataFrame) of a written size study.
+
+    Raises
+    ------
+    ValueError
+        When ``folder`` lacks ``size_scan.json`` or ``size_scan.csv``, or its JSON is not a size
+        study's (no ``rows``, ``scene``, ``model`` or ``box_per_diameter``); nothing is written.
+    """
+    import json
+
+    import pandas as pd
+
+    folder = Path(folder)
+    missing = [n for n in ("size_scan.json", "size_scan.csv") if not (folder / n).is_file()]
+    if missing:
+        raise ValueError(
+            f"folder = {str(folder)!r} is not allowed: it has no {', '.join(missing)} "
+            "(a `foam study size` output folder is needed)"
+        )
+    record = json.loads((folder / "size_scan.json").read_text())
+    needed = ("rows", "scene", "model", "box_per_diameter", "cpu_seconds")
+    absent = [k for k in needed if not isinstance(record, dict) or k not in record]
+    if absent:
+        raise ValueError(
+            f"folder = {str(folder)!r} is not allowed: its size_scan.json has no "
+            f"{', '.join(absent)} (a `foam study size` output folder is needed)"
+        )
+    return record, pd.read_csv(folder / "size_scan.csv")
 
 
 def _write_figure(study: SizeStudy, folder: Path, model: str) -> None:

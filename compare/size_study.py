@@ -44,6 +44,7 @@ __all__ = [
     "SizeStudy",
     "fit_size_exponent",
     "parse_area_ratios",
+    "set_against_predictions",
     "scaled_box",
     "scene_box_per_diameter",
     "size_study",
@@ -60,8 +61,12 @@ GOODNESS_OF_FIT_LEVEL = SIZE_FIT_LEVEL
 MIN_BOX_PER_DIAMETER = 1.5
 
 
-def parse_area_ratios(text: str) -> list[float]:
-    """``"4,7,12"`` -> [4.0, 7.0, 12.0], increasing and > 1; a clear error otherwise."""
+def parse_area_ratios(text: str, minimum: int = 2) -> list[float]:
+    """``"4,7,12"`` -> [4.0, 7.0, 12.0], increasing and > 1; a clear error otherwise.
+
+    ``minimum`` is the fewest values allowed: 2 for a study on its own, 1 when it extends a
+    written study (``--extend``), which brings the other sizes.
+    """
     values = []
     for item in str(text).split(","):
         try:
@@ -73,9 +78,10 @@ def parse_area_ratios(text: str) -> list[float]:
         if not math.isfinite(value) or value <= 1.0:
             raise SceneError(f"--area-ratios item {item.strip()!r} is not allowed: expected > 1")
         values.append(value)
-    if len(values) < 2 or any(b <= a for a, b in zip(values, values[1:], strict=False)):
+    if len(values) < minimum or any(b <= a for a, b in zip(values, values[1:], strict=False)):
         raise SceneError(
-            f"--area-ratios = {text!r} is not allowed: expected at least 2 increasing values"
+            f"--area-ratios = {text!r} is not allowed: expected at least {minimum} increasing "
+            "value(s)"
         )
     return values
 
@@ -273,6 +279,14 @@ class SizeStudy:
         model's alpha, and the experiment's -3.7 (only ``predicted`` without a fit).
     alpha : float
     box_per_diameter : float
+    extended : list of dict
+        With ``--extend`` (:mod:`compare.size_extend`): one entry per written study whose rows
+        joined this one (folder, command, scene hash, CPU seconds, sizes read and kept).
+    repeats : list of dict
+        With ``--extend``: each LB size measured in more than one part, the two set against
+        each other (:func:`compare.size_extend.compare_repeat`).
+    cpu_parts : list of dict
+        With ``--extend``: where ``cpu_seconds`` comes from, one entry per part.
     box_checks : list of dict
         With ``check_box``: the smallest and the largest LB again in a box ``check_box`` times
         longer, and the changes of v_th and of the relative velocity in sigmas of the combined
@@ -289,9 +303,19 @@ class SizeStudy:
     box_checks: list[dict[str, Any]] = field(default_factory=list)
     cpu_seconds: float = 0.0
     wall_seconds: float = 0.0
+    extended: list[dict[str, Any]] = field(default_factory=list)
+    repeats: list[dict[str, Any]] = field(default_factory=list)
+    cpu_parts: list[dict[str, Any]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
+        # A study that extends none has the JSON it always had.
+        extension = (
+            {"extended": self.extended, "repeats": self.repeats, "cpu_parts": self.cpu_parts}
+            if self.extended
+            else {}
+        )
         return {
+            **extension,
             "alpha": self.alpha,
             "box_per_diameter": self.box_per_diameter,
             "fit": self.fit.to_dict() if self.fit else None,
@@ -302,6 +326,25 @@ class SizeStudy:
             "wall_seconds": self.wall_seconds,
             "rows": self.table.replace({np.nan: None}).to_dict(orient="records"),
         }
+
+
+def set_against_predictions(fit: SizeExponent | None, alpha: float) -> dict[str, dict[str, Any]]:
+    """eq vth's exponents (L_geo = d, D) at ``alpha`` and the experiment's, against ``fit``.
+
+    Returns
+    -------
+    dict
+        Name -> ``SizeExponent.against`` (only ``predicted`` without a fit).
+    """
+    predicted = {
+        f"eq vth, {name}, alpha = {alpha:.3g}": value
+        for name, value in theory.predicted_size_exponents(alpha).items()
+    }
+    predicted["experiment, Ca_th = 68 (h/D)^3.7"] = -theory.EXPERIMENTAL_THRESHOLD_EXPONENT
+    return {
+        name: fit.against(value) if fit else {"predicted": value}
+        for name, value in predicted.items()
+    }
 
 
 def sized_scene(
@@ -365,15 +408,7 @@ def size_study(
     table = pd.DataFrame(rows)
     fit, reason = fit_size_exponent(table["size_ratio"], table["v_threshold"], table["log_sigma"])
     alpha = friction_alpha(scene, model)
-    predicted = {
-        f"eq vth, {name}, alpha = {alpha:.3g}": value
-        for name, value in theory.predicted_size_exponents(alpha).items()
-    }
-    predicted["experiment, Ca_th = 68 (h/D)^3.7"] = -theory.EXPERIMENTAL_THRESHOLD_EXPONENT
-    predictions = {
-        name: fit.against(value) if fit else {"predicted": value}
-        for name, value in predicted.items()
-    }
+    predictions = set_against_predictions(fit, alpha)
     checks = []
     if check_box is not None:
         for i in sorted({0, len(area_ratios) - 1}):
