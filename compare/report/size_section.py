@@ -4,7 +4,9 @@ Each LB size's threshold and relative velocity with their 95 % intervals, then t
 v_th against D/d, or the reason it was refused. The refusal rules of
 :func:`compare.size_study.fit_size_exponent` are checked again on the rows (at least 4 measured
 sizes: the power law's 2 parameters + 2; a span of at least 3x in D/d), so a JSON that carries a
-fit the rules do not allow still shows the reason, never the number.
+fit the rules do not allow still shows the reason, never the number. A study that extends
+written ones (``foam study size --extend``) also lists its parts with their commands and CPU
+seconds, each row's source, and every LB size measured twice with the verdict of the repeat.
 """
 
 from __future__ import annotations
@@ -71,7 +73,23 @@ def _exponent_sentence(summary: dict[str, Any]) -> str:
     return text
 
 
+def _provenance(summary: dict[str, Any]) -> list[tuple[str, bool]]:
+    """Sentences on the parts of an extended study and its repeats: (text, agrees)."""
+    parts = [
+        f"{p['source']}{': ' + p['command'] if p.get('command') else ''} "
+        f"({number(p.get('cpu_seconds'), 4)} CPU s)"
+        for p in summary.get("cpu_parts", [])
+    ]
+    lines = [("Joined from " + "; ".join(parts), True)] if parts else []
+    for repeat in summary.get("repeats", []):
+        verdict = repeat.get("verdict", "n/a")
+        text = f"LB {number(repeat.get('area_ratio'), 4)} measured twice: {verdict}, "
+        lines.append((text + str(repeat.get("detail", "")), bool(repeat.get("agree"))))
+    return lines
+
+
 def _sizes_table(rows: list[dict[str, Any]], units: str) -> Table:
+    sourced = any("source" in row for row in rows)
     body = []
     for row in rows:
         body.append(
@@ -88,6 +106,7 @@ def _sizes_table(rows: list[dict[str, Any]], units: str) -> Table:
                 number(row.get("over_experiment"), 3),
                 str(row.get("runs", "n/a")),
                 number(row.get("cpu_seconds"), 4),
+                *([str(row.get("source", "n/a"))] if sourced else []),
             ]
         )
     columns = [
@@ -104,6 +123,7 @@ def _sizes_table(rows: list[dict[str, Any]], units: str) -> Table:
         "v_th / experiment",
         "runs",
         "CPU s",
+        *(["source"] if sourced else []),
     ]
     return Table(columns, body)
 
@@ -156,6 +176,9 @@ def size_section(item: StudyInput, identifier: str, scene_hash: str) -> list[str
     sentence = _exponent_sentence(summary)
     css = "missing" if sentence.startswith("no exponent") else "agreement"
     body.append(html.paragraph(sentence, identifier=f"{identifier}-exponent", css_class=css))
+    for i, (text, agrees) in enumerate(_provenance(summary)):
+        mark = None if agrees else "missing"
+        body.append(html.paragraph(text, identifier=f"{identifier}-part-{i}", css_class=mark))
     body.append(
         html.table(
             f"tab-{identifier}",

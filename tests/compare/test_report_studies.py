@@ -266,6 +266,38 @@ def test_a_fit_the_rules_refuse_is_not_shown_even_if_the_json_holds_one(tmp_path
     assert page.tables["tab-study-2-size-predictions"][0][2].startswith("+1.0 σ, inside")
 
 
+def test_an_extended_size_study_shows_its_parts_sources_and_a_failed_repeat(tmp_path):
+    """A study joined from a computation and a written study (`foam study size --extend`):
+    the report names each row's source, the parts with their commands and CPU seconds, and a
+    repeat whose intervals do not overlap in the style of a missing result."""
+    rows = [_size_row(5.0 ** (k / 5), 0.1 * 5.0 ** (-2.9 * k / 5)) for k in range(6)]
+    for k, row in enumerate(rows):
+        row["source"] = "computed" if k >= 4 else "docs/studies/a"
+    summary = _size_json(rows, FIT, "")
+    summary["cpu_parts"] = [
+        {"source": "computed", "cpu_seconds": 10.0},
+        {"source": "docs/studies/a", "command": "foam study size a", "cpu_seconds": 50.0},
+    ]
+    summary["repeats"] = [
+        {
+            "area_ratio": rows[4]["area_ratio"],
+            "verdict": "DISAGREE",
+            "agree": False,
+            "detail": "v_th 0.04 (0.036 .. 0.044) against 0.08 (0.072 .. 0.088)",
+        }
+    ]
+    _write(tmp_path / "joined", "size_scan.json", summary)
+    page = _report(tmp_path, tmp_path / "joined")
+    assert [cells[-1] for cells in page.tables["tab-study-1-size"]] == [r["source"] for r in rows]
+    joined = page.paragraphs["study-1-size-part-0"]
+    assert joined == (
+        "Joined from computed (10 CPU s); docs/studies/a: foam study size a (50 CPU s)"
+    )
+    assert page.paragraphs["study-1-size-part-1"].endswith(
+        "measured twice: DISAGREE, v_th 0.04 (0.036 .. 0.044) against 0.08 (0.072 .. 0.088)"
+    )
+
+
 # --------------------------------------------------------------------------- matched, prefactor
 
 
