@@ -792,8 +792,12 @@ def cmd_study_size(args: argparse.Namespace) -> int:
             f"LB {repeat['area_ratio']:g} measured twice: {repeat['verdict']}, {repeat['detail']}"
         )
     print(exponent_sentence(study))
-    parts = " + ".join(f"{p['cpu_seconds']:.0f} ({p['source']})" for p in study.cpu_parts)
-    print(f"{study.cpu_seconds:.0f} CPU s{' = ' + parts if parts else ''}; {out}/size_scan.csv")
+    parts = "".join(
+        f" {'-' if p['cpu_seconds'] < 0 else '+'} {abs(p['cpu_seconds']):.0f} ({p['source']})"
+        for p in study.cpu_parts
+    )
+    parts = f" = {parts[3:]}" if parts else ""  # the first part without its sign
+    print(f"{study.cpu_seconds:.0f} CPU s{parts}; {out}/size_scan.csv")
     return 0
 
 
