@@ -259,9 +259,8 @@ def compare_repeat(kept: dict[str, Any], other: dict[str, Any]) -> dict[str, Any
             f"({missing.get('note')})"
         )
     else:
-        identical = _same(kept["runs"], other["runs"]) and str(kept.get("note")) == str(
-            other.get("note")
-        )
+        notes = ["" if _missing(r.get("note")) else str(r["note"]) for r in (kept, other)]
+        identical = _same(kept["runs"], other["runs"]) and notes[0] == notes[1]
         verdict = "identical" if identical else "DIFFER"
         detail = (
             f"no threshold in either: {kept['runs']} runs ({kept.get('note')}) against "

@@ -232,6 +232,8 @@ def test_repeats_without_a_threshold_agree_only_when_the_same():
     none = _row(math.nan, math.nan, math.nan, note="rejects a monotone p(v0)")
     assert compare_repeat(none, dict(none))["verdict"] == "identical"
     assert compare_repeat(none, {**none, "runs": 44})["verdict"] == "DIFFER"
+    silent = _row(math.nan, math.nan, math.nan, note=None)
+    assert compare_repeat(silent, {**silent, "note": math.nan})["verdict"] == "identical"
 
 
 def test_cli_extend_refuses_with_exit_2_and_writes_nothing(fake_model, tmp_path, capsys):
