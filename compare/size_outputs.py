@@ -9,6 +9,7 @@ import numpy as np
 
 from .outputs import write_json
 from .scene import Scene
+from .size_slopes import shape_sentence
 from .size_study import SizeStudy
 
 __all__ = [
@@ -44,7 +45,8 @@ def exponent_sentence(study: SizeStudy) -> str:
 def _fit_sentence(study: SizeStudy) -> str:
     fit = study.fit
     if fit is None:
-        return f"no exponent: {study.reason}"
+        shape = shape_sentence(study.shape())
+        return f"no exponent: {study.reason}" + (f"; {shape}" if shape else "")
     parts = [
         f"v_th ~ (D/d)^p, p = {fit.exponent:.2f} (95 %: {fit.interval[0]:.2f} .. "
         f"{fit.interval[1]:.2f}) from {fit.sizes} sizes over {fit.span:.2f}x, "

@@ -307,6 +307,14 @@ class SizeStudy:
     repeats: list[dict[str, Any]] = field(default_factory=list)
     cpu_parts: list[dict[str, Any]] = field(default_factory=list)
 
+    def shape(self) -> dict[str, Any]:
+        """Local slopes and the curved law (:func:`compare.size_slopes.size_shape`)."""
+        from .size_slopes import size_shape
+
+        return size_shape(
+            self.table["size_ratio"], self.table["v_threshold"], self.table["log_sigma"]
+        )
+
     def to_dict(self) -> dict[str, Any]:
         # A study that extends none has the JSON it always had.
         extension = (
@@ -322,6 +330,7 @@ class SizeStudy:
             "reason": self.reason,
             "predictions": self.predictions,
             "box_checks": self.box_checks,
+            "shape": self.shape(),
             "cpu_seconds": self.cpu_seconds,
             "wall_seconds": self.wall_seconds,
             "rows": self.table.replace({np.nan: None}).to_dict(orient="records"),

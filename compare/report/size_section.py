@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..size_slopes import shape_sentence, size_shape
 from . import html
 from .box_section import NOT_CONVERGED, UNRESOLVED, study_precision
 from .study_cells import finite, percent, study_header, threshold_cells, velocity_cells
@@ -58,7 +59,15 @@ def _exponent_sentence(summary: dict[str, Any]) -> str:
         why = reason or checked or "the study wrote no fit"
         if fit is not None:
             why = f"{checked} (the JSON holds a fit; the report refuses it)"
-        return f"no exponent: {why}"
+        rows = summary["rows"]
+        shape = shape_sentence(
+            size_shape(
+                [r.get("size_ratio") for r in rows],
+                [r.get("v_threshold") for r in rows],
+                [r.get("log_sigma") for r in rows],
+            )
+        )
+        return f"no exponent: {why}" + (f"; {shape}" if shape else "")
     low, high = fit["interval"]
     text = (
         f"v_th ~ (D/d)^p, p = {number(fit['exponent'], 3)} (95 %: {number(low, 3)} .. "

@@ -180,8 +180,9 @@ def test_size_section_prints_the_refusal_not_an_exponent(tmp_path):
     summary = json.loads((STUDIES / "size-vertex-small" / "size_scan.json").read_text())
     page = _report(tmp_path, STUDIES / "size-vertex-small")
     sentence = page.paragraphs["study-1-size-exponent"]
-    assert sentence == f"no exponent: {summary['reason']}"
+    assert sentence.startswith(f"no exponent: {summary['reason']}")
     assert "an exponent needs at least 4" in sentence and "p =" not in sentence
+    assert "no curved law" in sentence  # two sizes: a local slope, no curve
     predictions = page.tables["tab-study-1-size-predictions"]
     assert {row[2] for row in predictions} == {"not compared: no exponent"}
     rows = page.tables["tab-study-1-size"]

@@ -199,9 +199,18 @@ def test_a_written_study_refitted_says_what_the_rules_say_now(tmp_path):
     study = refit_written_study(folder)
     after = json.loads((folder / "size_scan.json").read_text())
     assert study.fit is None and "reject a single power law" in study.reason
-    assert after["fit"] is None and after["summary"] == f"no exponent: {study.reason}"
+    assert after["fit"] is None and after["summary"].startswith(f"no exponent: {study.reason}")
     assert after["rows"] == before["rows"] and after["cpu_seconds"] == before["cpu_seconds"]
     assert "chi2/dof = 3.09 over 4" in study.reason
+    # What the refused scan still measures: the slope between 35 and 60 areas, and a curved
+    # law the 6 sizes accept (p = 0.057), whose effective exponent at D/d 4.7 is -3.9 +- 0.25.
+    slopes = after["shape"]["local_slopes"]
+    assert slopes[-1]["slope"] == pytest.approx(-4.30, abs=0.01)
+    curved = after["shape"]["curved"]
+    assert curved["p_value"] > 0.05 and curved["exponent_at"][1]["exponent"] == pytest.approx(
+        -3.93, abs=0.01
+    )
+    assert "effective exponent" in after["summary"]
 
 
 def test_refitting_a_folder_that_is_no_size_study_names_it_and_writes_nothing(tmp_path):
