@@ -58,6 +58,7 @@ from .topology_kernels import face_walk_kernel
 __all__ = ["ContactRecord", "ContactWatch", "contact_pairs", "resolve_contact"]
 
 ORDER = ("in place", "T1")  # in place first: the T1 moves two vertices by half of e1
+REOPEN = 2.0  # the other corner of a film reconnected in place is open by this x distance
 CAPACITY = 64  # contact pairs returned by one scan (there are one or two in the cases met)
 
 
@@ -182,8 +183,10 @@ class ContactRecord:
     refused : bool
     reason : str
     kind : str
-        ``"in place"`` (no vertex moved) or ``"T1"`` (a short e1: the paper's T1); ``""`` when
-        refused before either was tried.
+        ``"in place"`` (no vertex moved), ``"T1"`` (a short e1: the paper's T1) or ``"split"``
+        (a neck pinched shut, :mod:`vertex.neck`); ``""`` when refused before any was tried.
+    new_bubble : int
+        The id of the part a split made (-1 otherwise).
     lasting : bool
         A refusal that holds until the topology changes (sides, a neck, bubbles or films not
         distinct); False for one that depends on the positions (a short film, a network the
@@ -200,6 +203,7 @@ class ContactRecord:
     reason: str = ""
     kind: str = ""
     lasting: bool = False
+    new_bubble: int = -1
 
 
 def _tail(mesh: Mesh, h: int) -> int:
@@ -262,14 +266,22 @@ def resolve_contact(
     distance: float,
     short_length: float = 0.0,
     new_length: float = 0.0,
+    contact_distance: float | None = None,
+    neck: str = "refuse",
 ) -> ContactRecord:
     """Reconnect bubble B's closed corner (module docstring), or refuse and leave ``mesh``.
 
     ``vertex_half`` leaves v along B, ``side_half`` is B's side e2 it touches (as returned by
     :func:`contact_pairs`); ``distance`` [sqrt(A)] their distance. A side e1 shorter than
     ``short_length`` (epsilon) [sqrt(A)] gets the paper's T1 (turned, ``new_length``
-    epsilon'); a longer one is reconnected in place.
+    epsilon'); a longer one is reconnected in place. ``contact_distance`` [sqrt(A)] (the
+    scan's, default ``distance``) is how close a corner the reconnection would close must be to
+    refuse it. ``neck``: ``"refuse"`` or ``"split"`` (a neck with no corner that can be
+    reconnected splits its bubble, :func:`vertex.neck.split_neck`; the mesh's arrays are then
+    replaced by larger ones).
     """
+    if contact_distance is None:
+        contact_distance = distance
     nxt, face = mesh.half_edge_next, mesh.half_edge_face
     bubble = int(face[side_half])
     vertex = _tail(mesh, vertex_half)
@@ -282,15 +294,22 @@ def resolve_contact(
     h = _corner_side(mesh, vertex_half, side_half)
     if h < 0:
         corner = _neck_corner(mesh, vertex_half, side_half)
-        if corner is None:
-            return refuse(
-                f"vertex {vertex} meets film {side_half >> 1} of bubble {bubble} away from its "
-                "corners (a neck: pinching the bubble in two is not modelled)"
+        inner = None
+        if corner is not None:
+            # A neck closes because a corner between them has folded: reconnect that corner.
+            inner = resolve_contact(
+                mesh, *corner, short_length, new_length, contact_distance, "refuse"
             )
-        # A neck closes because a corner between them has folded: reconnect that corner.
-        inner = resolve_contact(mesh, *corner, short_length, new_length)
-        inner.reason = f"neck of vertex {vertex} and film {side_half >> 1}: " + inner.reason
-        return inner
+            inner.reason = f"neck of vertex {vertex} and film {side_half >> 1}: " + inner.reason
+            if not inner.refused or neck != "split":
+                return inner
+        if neck == "split":
+            return _split(mesh, record, vertex_half, side_half, new_length, contact_distance)
+        return refuse(
+            f"vertex {vertex} meets film {side_half >> 1} of bubble {bubble} away from its "
+            "corners (a neck: pinching the bubble in two is effects.film_contact.neck = "
+            "'split')"
+        )
     record.edge = h >> 1
     m, n = int(nxt[h ^ 1]), int(nxt[h])
     bubbles = (int(face[h]), int(face[h ^ 1]), int(face[m ^ 1]), int(face[n ^ 1]))
@@ -312,9 +331,15 @@ def resolve_contact(
             return refuse(f"bubble {side} has 3 sides and would keep 2")
     before = _areas(mesh)
     reasons = []
-    for kind in ORDER:
+    # A side shorter than epsilon is the T1 rule's film: its T1, which gives it epsilon' (a
+    # hysteresis of epsilon' - epsilon before it can flip back). In place it would keep its
+    # sub-epsilon length and the corner at its other end would close as the first opened:
+    # film 207 of the squeezed-triangle case was reconnected back and forth 89 times at
+    # 0.19 epsilon, the gap 0.0046 closing alternately at each end.
+    order = ("T1",) if length < short_length else ORDER
+    for kind in order:
         if kind == "in place":
-            work = _in_place(mesh, h, vertex, distance)
+            work = _in_place(mesh, h, vertex, contact_distance)
             if work is None:
                 reasons.append("in place it breaks the network or closes a corner of its own")
                 continue
@@ -330,6 +355,43 @@ def resolve_contact(
         record.area_moved = float(np.max(np.abs(_areas(mesh) - before)))
         return record
     return refuse(f"film {h >> 1}: " + "; ".join(reasons), lasting=False)
+
+
+def _split(
+    mesh: Mesh,
+    record: ContactRecord,
+    vertex_half: int,
+    side_half: int,
+    new_length: float,
+    distance: float,
+) -> ContactRecord:
+    """Split the pinched bubble (:mod:`vertex.neck`), replacing ``mesh``'s arrays."""
+    from .neck import split_neck
+
+    work, split = split_neck(
+        mesh,
+        int(vertex_half),
+        int(side_half),
+        new_length if new_length > 0 else 2 * distance,
+        distance,
+    )
+    if work is None:
+        record.refused, record.lasting = True, False
+        record.reason = f"neck of vertex {record.vertex} and film {record.film}: {split.reason}"
+        return record
+    for name in (
+        "positions",
+        "edge_vertices",
+        "edge_shift",
+        "half_edge_face",
+        "half_edge_next",
+        "target_area",
+    ):
+        setattr(mesh, name, getattr(work, name))
+    mesh.rebuild_incidence()
+    record.kind, record.new_bubble = "split", split.new_bubble
+    record.area_moved = split.area_moved
+    return record
 
 
 def _in_place(mesh: Mesh, h: int, vertex: int, distance: float) -> Mesh | None:
@@ -351,7 +413,13 @@ def _in_place(mesh: Mesh, h: int, vertex: int, distance: float) -> Mesh | None:
     place(a_point)  # Q, the other end, where a was: no vertex moves
     if network_problem(work) is not None:
         return None
-    vertex_half, side_half, gap, _ = contact_pairs(work, face_first_half_edges(work), distance)
+    # Hysteresis: the corner at e1's other end must be open by twice the contact distance
+    # (0.4 epsilon at the defaults), else both corners of e1 are closed, the two pairs of films
+    # around it nearly straight, and in place the other corner closes within about 1e-3
+    # reduced time (film 137 of the squeezed-triangle case: 50 reconnections back and forth).
+    vertex_half, side_half, gap, _ = contact_pairs(
+        work, face_first_half_edges(work), REOPEN * distance
+    )
     lengths = np.hypot(*_edge_vectors(work).T)
     for k in range(vertex_half.size):
         between = _corner_side(work, int(vertex_half[k]), int(side_half[k]))

@@ -65,6 +65,21 @@ class Sampler:
         self.raw = self.raw[keep]
         self.small = self.small[keep]
 
+    def add_bubble(self, mesh: Mesh, face_first: np.ndarray, parent: int) -> None:
+        """Track the bubble a neck split appended (id F - 1) from ``parent``'s path: its
+        unwrapped centroid starts at the parent's last one plus the offset (wrapped) from the
+        parent's last raw centroid to its own centroid now."""
+        from .geometry import bubble_polygons, polygon_centroids
+
+        centres, _ = polygon_centroids(bubble_polygons(mesh, face_first)[-1:])
+        centre = centres[0]
+        offset = centre - self.last_raw[parent]
+        offset -= mesh.box * np.rint(offset / mesh.box)
+        self.unwrapped = np.vstack([self.unwrapped, self.unwrapped[parent] + offset])
+        self.last_raw = np.vstack([self.last_raw, centre])
+        self.raw = np.vstack([self.raw, centre])
+        self.small = np.append(self.small, True)
+
     def centroids(self, mesh: Mesh, face_first: np.ndarray, work: Workspace) -> np.ndarray:
         """Current unwrapped centroids, shape (F, 2) (updates the tracking)."""
         kernels.centroids(

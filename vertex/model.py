@@ -24,7 +24,7 @@ from .film_contact import ContactWatch, contact_pairs, resolve_contact
 from .flow import line_mean_x, periodic_offset, walk_line
 from .forces import ForceTerm, GasPressure
 from .friction import PlateFriction
-from .geometry import face_first_half_edges
+from .geometry import face_areas, face_first_half_edges
 from .integrate import EMPTY, Stepper, T1Settings, TimeStepRule
 from .measure import Sampler
 from .mesh import Mesh
@@ -49,11 +49,14 @@ class VertexState:
         [reduced time]. steps, t1_total, t1_lb, t1_refused, line_rewalks: counters;
         rejected_steps: tries of a step undone by the step guard (each halving counts one);
         t2_total, t2_refused: T2s done and refused (``effects.t2``); contact_total,
-        contact_refused: closed corners reconnected and refused (``effects.film_contact``).
+        contact_refused: closed corners reconnected and refused (``effects.film_contact``);
+        neck_splits: bubbles split at a neck pinched shut (``effects.film_contact.neck``).
     t2_area_lost, t2_target_area_lost : float
         Summed area and reference area of the bubbles removed by T2s [sqrt(A)^2].
     contact_area_moved : float
         Summed largest area change of one bubble per film contact [sqrt(A)^2].
+    neck_lobe_area : float
+        Summed area of the smaller parts the neck splits made [sqrt(A)^2] (gas kept, not lost).
     dt_min, dt_max, dt_sum : float
         Time-step statistics [reduced time].
     """
@@ -75,6 +78,8 @@ class VertexState:
     contact_total: int = 0
     contact_refused: int = 0
     contact_area_moved: float = 0.0
+    neck_splits: int = 0
+    neck_lobe_area: float = 0.0
     dt_min: float = np.inf
     dt_max: float = 0.0
     dt_sum: float = 0.0
@@ -135,6 +140,9 @@ class VertexModel:
         ``effects.film_contact``: a vertex closer than this [sqrt(A)] to a film of a bubble it
         borders, one corner away, has that corner reconnected (:mod:`vertex.film_contact`);
         None: never (nothing is scanned).
+    neck : str
+        ``effects.film_contact.neck``: ``"refuse"`` (a neck with no corner to reconnect is
+        refused) or ``"split"`` (the pinched bubble splits in two, :mod:`vertex.neck`).
     threads : int
         Threads of the step's kernels; the trajectory does not depend on it.
     """
@@ -152,6 +160,7 @@ class VertexModel:
         t2_max_area: float | None = None,
         threads: int = 1,
         contact_distance: float | None = None,
+        neck: str = "refuse",
     ) -> None:
         if flow_velocity is not None and not np.isfinite(flow_velocity):
             raise ValueError(f"flow_velocity = {flow_velocity!r} is not allowed: must be finite")
@@ -174,6 +183,9 @@ class VertexModel:
         self.t2_events: list[dict[str, Any]] = []
         self._t2_refused: set[int] = set()  # refused since the last topology change
         self.contact = None if contact_distance is None else ContactWatch(contact_distance)
+        if neck not in ("refuse", "split"):
+            raise ValueError(f"neck = {neck!r} is not allowed: 'refuse' or 'split'")
+        self.neck = neck
         self.contact_events: list[dict[str, Any]] = []
         # (vertex, film) -> lasting, refused since the last topology change (logged once)
         self._contacts_refused: dict[tuple[int, int], bool] = {}
@@ -209,6 +221,8 @@ class VertexModel:
         "contact_total",
         "contact_refused",
         "contact_area_moved",
+        "neck_splits",
+        "neck_lobe_area",
         "dt_min",
         "dt_max",
         "dt_sum",
@@ -465,7 +479,7 @@ class VertexModel:
                 if any(not getattr(r, "refused", False) for r in info.t1_records):
                     self._t2_refused.clear()
             if self.contact is not None:
-                self._film_contact(info)
+                self._film_contact(info, sampler)
             if self.t2_max_area is not None:
                 self._t2(sampler)
             if state.time >= times[next_sample]:
@@ -531,7 +545,7 @@ class VertexModel:
             if line.size != state.line_vertices.size or record.merged in line:
                 self._rewalk(line_mean_x(mesh, state.line_vertices), "t2")
 
-    def _film_contact(self, info: Any) -> None:
+    def _film_contact(self, info: Any, sampler: Sampler) -> None:
         """``effects.film_contact``: reconnect at most one closed corner after a kept step
         (:mod:`vertex.film_contact`), scanning only when the clearance may be below the
         contact distance."""
@@ -555,7 +569,13 @@ class VertexModel:
             if self._contacts_refused.get(key, False):
                 continue  # refused for a topological reason and nothing changed since
             record = resolve_contact(
-                mesh, int(vertex_half[k]), int(side_half[k]), gap[k], *short_films
+                mesh,
+                int(vertex_half[k]),
+                int(side_half[k]),
+                gap[k],
+                *short_films,
+                contact_distance=watch.distance,
+                neck=self.neck,
             )
             event = {
                 "time": state.time,
@@ -581,7 +601,10 @@ class VertexModel:
             self._t2_refused.clear()
             state.contact_total += 1
             state.contact_area_moved += record.area_moved
-            np.copyto(state.face_first, face_first_half_edges(mesh))
+            if record.kind == "split":
+                self._after_split(record, sampler)
+            else:
+                np.copyto(state.face_first, face_first_half_edges(mesh))
             watch.forget()
             if self.stepper.guard is not None:
                 self.stepper.guard.forget()
@@ -589,6 +612,16 @@ class VertexModel:
             if state.line_vertices.size and np.isin(ends, state.line_vertices).any():
                 self._rewalk(line_mean_x(mesh, state.line_vertices), "film_contact")
             return  # one per step, like a T1: the next scan sees the new network
+
+    def _after_split(self, record: Any, sampler: Sampler) -> None:
+        """A neck split added a bubble, two vertices and three films (appended: no id of
+        anything else changes): resize what holds per-bubble or per-edge arrays."""
+        state, mesh = self.state, self.mesh
+        state.face_first = face_first_half_edges(mesh)
+        self.stepper.resize(mesh, None)
+        sampler.add_bubble(mesh, state.face_first, record.bubble)
+        state.neck_splits += 1
+        state.neck_lobe_area += float(face_areas(mesh)[[record.bubble, record.new_bubble]].min())
 
     def _stop_at_failed_step(self, info: Any) -> None:
         failure, state = info.failure, self.state
@@ -673,7 +706,8 @@ class VertexModel:
                 f"effects.film_contact: {state.contact_total} bubble corners closed onto their "
                 f"own film (a vertex within {self.contact.distance:g} sqrt(A)) reconnected, "
                 f"largest area change per event summed {state.contact_area_moved:.3g} A; "
-                f"{state.contact_refused} refused"
+                f"{state.contact_refused} refused; neck = {self.neck}: {state.neck_splits} "
+                f"bubbles split at a neck (smaller parts {state.neck_lobe_area:.3g} A in all)"
             )
         if self.invalid_time is not None:
             notes.append(

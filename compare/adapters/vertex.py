@@ -146,6 +146,7 @@ def run_vertex(
         contact_distance=(
             scene["effects.film_contact.distance"] if scene.has("effects.film_contact") else None
         ),
+        neck=scene["effects.film_contact.neck"] if scene.has("effects.film_contact") else "refuse",
     )
     line_start = line_mean_x(model.mesh, model.state.line_vertices) if has_flow else None
     duration = _duration_seconds(scene, units) / units.time
@@ -205,6 +206,12 @@ def run_vertex(
                 ),
                 "film_contact_area_moved": (
                     state.contact_area_moved * units.length**2
+                    if scene.has("effects.film_contact")
+                    else None
+                ),
+                "neck_splits": (state.neck_splits if scene.has("effects.film_contact") else None),
+                "neck_lobe_area": (
+                    state.neck_lobe_area * units.length**2
                     if scene.has("effects.film_contact")
                     else None
                 ),

@@ -225,6 +225,16 @@ FILM_CONTACT = {
         "epsilon = 0.05, so a contact is seen before the next step can cross",
         role="physics",
     ),
+    "neck": Key(
+        "str",
+        "refuse",
+        choices=("refuse", "split"),
+        doc="a vertex pinching its bubble against one of its films farther than one corner "
+        "away, with no corner between that can be reconnected: refuse (the run stops when no "
+        "step is short enough) or split (the neck's facing films meet and form one film "
+        "across it, the bubble splits in two with its gas shared by area; vertex/neck.py)",
+        role="physics",
+    ),
 }
 
 RUN = {

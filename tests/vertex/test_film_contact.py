@@ -22,7 +22,7 @@ from vertex.topology import check_topology, edge_lengths
 GAP = 0.004  # [sqrt(A)], below the default contact distance 0.01
 
 
-def _closed_corner():
+def _closed_corner(fraction=0.35):
     """A 6 x 4 honeycomb whose bubble 9 has its corner at vertex a closed: the neighbour v
     (one side e1 away) is moved onto the far side e2 = (a, b) of a, at GAP from it, inside the
     bubble. Returns (mesh, v, e1, e2)."""
@@ -41,7 +41,7 @@ def _closed_corner():
         along = mesh.positions[head] + step - mesh.positions[a]
         inward = np.array([-along[1], along[0]]) / np.hypot(*along)  # left of e2: inside B
         back = mesh.edge_shift[h >> 1] * (1 - 2 * (h & 1)) * mesh.box  # a seen from v
-        trial.positions[v] = mesh.positions[a] - back + 0.35 * along + GAP * inward
+        trial.positions[v] = mesh.positions[a] - back + fraction * along + GAP * inward
         if network_problem(trial) is None:
             return trial, v, h >> 1, nxt >> 1
         h = nxt
@@ -145,3 +145,82 @@ def test_nothing_is_scanned_when_the_scene_does_not_list_it(monkeypatch):
     model = _contact_model(mesh, distance=None)
     model.run(0.002, 2)  # the closed corner stays: only the step guard would stop the run
     assert model.contact is None and model.contact_events == []
+
+
+def test_a_short_side_gets_the_papers_t1_and_its_hysteresis():
+    """A closed corner whose side e1 is shorter than epsilon gets the paper's T1, which gives
+    e1 the length epsilon' (0.075): in place it would keep 0.03 and the corner at its other end
+    would close next (film 207 of the squeezed-triangle case flipped 89 times at 0.19 epsilon)."""
+    mesh, _, e1, _ = _closed_corner(fraction=0.05)
+    assert edge_lengths(mesh)[e1] < 0.05
+    vertex_half, side_half, gap, _ = contact_pairs(mesh, face_first_half_edges(mesh), 0.01)
+    record = resolve_contact(mesh, int(vertex_half[0]), int(side_half[0]), gap[0], 0.05, 0.075)
+    assert not record.refused, record.reason
+    assert record.kind == "T1" and record.edge == e1
+    assert edge_lengths(mesh)[e1] == pytest.approx(0.075, rel=1e-9)
+    check_topology(mesh)
+
+
+def _pinched_hexagon(gap=0.004):
+    """A 6 x 4 honeycomb whose bubble 9 is pinched: one corner v pushed across the bubble to
+    within ``gap`` of its opposite film, a neck with two sides on one side and three on the
+    other. Returns (mesh, vertex half-edge, side half-edge)."""
+    mesh = honeycomb(6, 4)
+    bubble = 9
+    start = int(np.flatnonzero(mesh.half_edge_face == bubble)[0])
+    cycle = [start]
+    while int(mesh.half_edge_next[cycle[-1]]) != start:
+        cycle.append(int(mesh.half_edge_next[cycle[-1]]))
+    vertex_half, side_half = cycle[0], cycle[2]
+    v = int(mesh.edge_vertices[vertex_half >> 1, vertex_half & 1])
+    points = [mesh.positions[v]]
+    for h in cycle:
+        e, s = h >> 1, h & 1
+        tail, head = mesh.edge_vertices[e, s], mesh.edge_vertices[e, 1 - s]
+        step = mesh.positions[head] + (1 - 2 * s) * mesh.edge_shift[e] * mesh.box
+        points.append(points[-1] + step - mesh.positions[tail])
+    tail, head = points[2], points[3]
+    along = head - tail
+    inward = np.array([-along[1], along[0]]) / np.hypot(*along)
+    mesh.positions[v] = tail + 0.5 * along + gap * inward
+    assert network_problem(mesh) is None
+    return mesh, vertex_half, side_half
+
+
+def test_a_pinched_neck_splits_its_bubble_with_the_gas_shared_by_area():
+    """effects.film_contact.neck = "split": the facing films meet and one film forms across the
+    neck. A T1's counts are not enough: V + 2, E + 3, F + 1 (V - E + F stays 0), every vertex
+    trivalent, the total area exact, the film's far bubble's area exact (the new vertices lie on
+    its film), no vertex moved, and the reference area shared so that both parts keep B's
+    ratio of reference to actual area (B's pressure)."""
+    from vertex.neck import split_neck
+
+    mesh, vertex_half, side_half = _pinched_hexagon()
+    bubble, far = int(mesh.half_edge_face[side_half]), int(mesh.half_edge_face[side_half ^ 1])
+    before = face_areas(mesh)
+    work, record = split_neck(mesh, vertex_half, side_half, 0.075, 0.01)
+    assert work is not None, record.reason
+    check_topology(work)
+    assert (work.n_vertices, work.n_edges, work.n_bubbles) == (
+        mesh.n_vertices + 2,
+        mesh.n_edges + 3,
+        mesh.n_bubbles + 1,
+    )
+    np.testing.assert_array_equal(work.positions[: mesh.n_vertices], mesh.positions)
+    after = face_areas(work)
+    assert after.sum() == pytest.approx(before.sum(), rel=1e-12)
+    assert after[far] == pytest.approx(before[far], rel=1e-12)
+    new = record.new_bubble
+    assert after[new] <= after[bubble]
+    ratio = work.target_area[[bubble, new]] / after[[bubble, new]]
+    assert ratio[0] == pytest.approx(ratio[1], rel=1e-12)
+    assert work.target_area.sum() == pytest.approx(mesh.target_area.sum(), rel=1e-12)
+    # Gas moves only into the bubble beyond v's cut film: a thin triangle, s |f| sin / 2.
+    change = after[: mesh.n_bubbles].copy()
+    change[bubble] += after[new]
+    change -= before
+    assert np.count_nonzero(np.abs(change) > 1e-12) <= 2
+    assert record.area_moved == pytest.approx(np.abs(change).max(), rel=1e-9)
+    assert record.area_moved < 0.075 * edge_lengths(mesh).max()
+    # The parts are bubbles of at least three sides.
+    assert sides(work)[new] >= 3 and sides(work)[bubble] >= 3

@@ -150,12 +150,15 @@ def test_film_contacts_carry_the_squeezed_triangle_past_its_closed_corner():
     The first contact is the geometry that broke the run without it: hexagon 53's corner at
     vertex 129 closed, its 0.20-long side 207 lying on the LB's film 168, vertex 132 within
     0.01 of it (measured 0.0098 at 0.2278 reduced; it broke at 0.2295 without the effect).
-    Known limit, kept here on purpose: the run still stops before its end (measured at 0.546
-    of 0.73 reduced, after 136 contacts, many of them the same side reconnected back and forth),
-    when vertex 155 pinches bubble 66 against its own film 212 at a neck with no folded corner
-    between them: cutting a bubble in two is not modelled. Tolerances: the safer run (time-step
-    safety 0.25) stopped at 0.5447 and its LB path differed by at most 1.8e-5 m (0.006 sqrt(A))
-    at the common samples; asserted 0.01 reduced and 0.03 sqrt(A).
+    Known limit, kept here on purpose: the run still stops before its end. Measured at 0.5348
+    of 0.73 reduced (26 contacts, no film reconnected more than 6 times; before the flip-back
+    rules of vertex/film_contact.py, 136 contacts, film 207 reconnected 89 times, stop at
+    0.546 at a neck) where film 137 (0.051 long, about epsilon) has both its end corners
+    closed: in place closes the other one, the paper's T1 would cross film 101, and vertex 83
+    goes through film 103 of bubble 30. The neck split (effects.film_contact.neck = "split")
+    is not reached before that. Tolerances: the safer run (time-step safety 0.25) stopped at
+    0.53482 against 0.53477, at the same films; asserted 0.01 reduced and 0.03 sqrt(A) on the
+    LB path.
     """
     run, probe, model = _squeezed_with_contacts([])
     assert probe.samples > 400 and probe.problems == []
@@ -165,8 +168,10 @@ def test_film_contacts_carry_the_squeezed_triangle_past_its_closed_corner():
     assert first["kind"] == "in place" and first["time"] < 0.2295
     assert model.invalid_time > 2.0 * 0.2295  # well past where it broke without contacts
     assert model.step_failure is not None and model.step_failure["halvings"] == 6
-    refused = [e for e in model.contact_events if e["refused"]]
-    assert "neck" in refused[-1]["reason"]
+    # No reconnection back and forth (a physical criterion, not a cap: a side below epsilon
+    # gets the paper's T1, in place needs the other corner open by twice the distance).
+    flips = np.bincount([e["edge"] for e in done])
+    assert flips.max() <= 10
     safer_run, safer_probe, safer = _squeezed_with_contacts(["vertex.time_step_safety=0.25"])
     assert safer_probe.problems == []
     safer_first = next(e for e in safer.contact_events if not e["refused"])
