@@ -9,7 +9,9 @@ fit_size_exponent`). The rows join honestly only when they measure the same thin
 - its model, seed, units, box length in LB diameters (K) and friction exponent alpha are this
   study's, and its base scene is this one in every key but those the study sets per size (the
   box ``foam.nx``/``foam.ny``, ``large_bubble.area_ratio`` and the scaled
-  ``effects.pressure.reference_pressure``);
+  ``effects.pressure.reference_pressure``); a key added to the schema since the study was
+  written (``LATER_KEYS``: the relaxation's staged growth) joins when its value leaves every
+  written row measured as before (an LB grown in one stage);
 - every written row has the box, P0 and D/d this study gives its LB size (so the scaling of the
   box and of P0 was the same, and so was the definition of D).
 
@@ -59,6 +61,37 @@ __all__ = [
 VARIED_PER_SIZE = frozenset(
     {"foam.nx", "foam.ny", "large_bubble.area_ratio", "effects.pressure.reference_pressure"}
 )
+
+
+# Scene keys added to the schema after a study may have been written, each with the test that
+# its value leaves a written row measured as it was (the code before the key). A written scene
+# without such a key joins when every written row passes; any other absent key is refused.
+def _not_staged(row: dict[str, Any], scene: Scene, k: float, scale_pressure: bool) -> bool:
+    """Whether no foam of the row is grown in stages by the relaxation at this scene's
+    ``vertex.relax_stage_from``: every seed it may have run (foam.seed + 0 .. runs - 1, the
+    ensemble members of :func:`compare.experiments.velocity_scenes`) is built and its target
+    areas set against its initial areas (:func:`vertex.growth.growth_stages`), since jitter
+    moves an inflated LB's initial area by a few per cent (an LB of 40: 39.1 .. 41.2 times)."""
+    from vertex.growth import growth_stages
+
+    from .foam.build import build_foam
+
+    ratio = float(row["area_ratio"])
+    sized = sized_scene(scene, ratio, k, scale_pressure)
+    stage_from, factor = sized["vertex.relax_stage_from"], sized["vertex.relax_stage_factor"]
+    if 2.0 * ratio <= stage_from and sized["foam.polydispersity"] == 0.0:
+        return True  # the jitter (a few per cent) does not halve a small bubble's area
+    for seed in range(sized["foam.seed"], sized["foam.seed"] + max(int(row["runs"]), 1)):
+        network = build_foam(sized.with_overrides([f"foam.seed={seed}"]))
+        if growth_stages(network.target_area, network.areas(), stage_from, factor):
+            return False
+    return True
+
+
+LATER_KEYS = {
+    "vertex.relax_stage_from": _not_staged,
+    "vertex.relax_stage_factor": _not_staged,
+}
 # The columns a written row must have to join a fit and to be checked.
 NEEDED_COLUMNS = (
     "area_ratio",
@@ -144,8 +177,11 @@ def _check(
         if not _same(record.get(key, _ABSENT), mine):
             raise _refuse(folder, key, record.get(key, _ABSENT), mine)
     theirs, ours = _flat(record["scene"]), _flat(json_ready(scene.to_dict()))
+    later = []
     for key in sorted((set(theirs) | set(ours)) - VARIED_PER_SIZE):
-        if not _same(theirs.get(key, _ABSENT), ours.get(key, _ABSENT)):
+        if key in LATER_KEYS and key not in theirs and key in ours:
+            later.append(key)  # written before the key existed: checked row by row below
+        elif not _same(theirs.get(key, _ABSENT), ours.get(key, _ABSENT)):
             raise _refuse(
                 folder, f"scene key {key}", theirs.get(key, _ABSENT), ours.get(key, _ABSENT)
             )
@@ -155,6 +191,18 @@ def _check(
             f"--extend {folder}: size_scan.csv has no {', '.join(absent)} column(s); a size "
             "study's rows are needed"
         )
+    tests = {LATER_KEYS[key]: key for key in later}  # the staging's two keys: one test
+    for test, key in tests.items():
+        for row in written.table.to_dict(orient="records"):
+            if not test(row, scene, k, scale_pressure):
+                raise _refuse(
+                    folder,
+                    f"scene key {key}",
+                    _ABSENT,
+                    ours[key],
+                    f"written before the key existed, and its LB of {row['area_ratio']:g} "
+                    "areas would be relaxed otherwise now",
+                )
     for row in written.table.to_dict(orient="records"):
         ratio = float(row["area_ratio"])
         sized = sized_scene(scene, ratio, k, scale_pressure)

@@ -54,6 +54,7 @@ from . import kernels
 from .forces import ForceTerm
 from .friction import PlateFriction
 from .geometry import Workspace
+from .growth import growth_stages
 from .mesh import Mesh
 from .step_guard import StepGuard, StepSnapshot, max_speed_of
 from .t1_rule import NewEdges
@@ -626,6 +627,8 @@ def relax(
     fixed_vertices: np.ndarray = EMPTY,
     coarse_tolerance: float = 1e-2,
     threads: int = 1,
+    stage_from: float = np.inf,
+    stage_factor: float = 1.25,
 ) -> RelaxReport:
     """Relax ``mesh`` in place to mechanical equilibrium, max |F| < ``tolerance`` [gamma h].
 
@@ -638,6 +641,14 @@ def relax(
     topology.
     If the polished foam has an edge shorter than epsilon, a T1 is done and both stages repeat.
 
+    A bubble whose target area exceeds its area more than ``stage_from`` times (an inflated
+    large bubble) is first grown in stages (:func:`vertex.growth.growth_stages`): its target
+    rises by ``stage_factor`` per stage up to its target, and each stage runs the dynamics to
+    ``coarse_tolerance`` with the refractory T1 rule (the paper's chatters under a stiff gas:
+    3896 T1s in one stage of 20 000 steps at an LB of 60 areas, P0 = 2917 Pa). The relaxation
+    above then follows, with the refractory rule too, and an edge left shorter than epsilon at
+    rest is kept (it flips once it shrinks in the flow). The stages share ``max_steps``.
+
     Parameters
     ----------
     fixed_vertices : int64 array
@@ -646,9 +657,19 @@ def relax(
         Only its coefficient and min_length are used (the exponent is set to 1).
     threads : int
         Threads of the step's kernels (the result does not depend on it).
+    stage_from : float
+        Ratio target / area above which a bubble is grown in stages, > 1; ``inf`` (the
+        default): never.
+    stage_factor : float
+        Growth of its target area per stage, > 1.
     """
     if not tolerance > 0:
         raise ValueError(f"tolerance = {tolerance!r} is not allowed: must be > 0")
+    if not stage_from > 1:
+        raise ValueError(f"stage_from = {stage_from!r} is not allowed: must be > 1 (inf: never)")
+    if not (stage_factor > 1 and np.isfinite(stage_factor)):
+        raise ValueError(f"stage_factor = {stage_factor!r} is not allowed: must be finite and > 1")
+    stage_tolerance = max(coarse_tolerance, tolerance)  # growth stages: not the implicit's
     if any(hasattr(term, "correct_velocities") for term in terms):
         # An implicit gas (vertex.implicit_gas): the dynamics is not bound by the gas stiffness
         # but L-BFGS is (the energy's Hessian holds it): 1e-2 left quick at P0 = 1e5 Pa to 35 s
@@ -674,26 +695,124 @@ def relax(
     records: list[Any] = []
     steps = 0
     residual = np.inf
+    stages: list[np.ndarray] = []
+    if np.isfinite(stage_from):  # else the work arrays stay as they were: the same foam as ever
+        stepper.evaluate(mesh, face_first)
+        stages = growth_stages(mesh.target_area, stepper.work.areas, stage_from, stage_factor)
+    grower = stepper
+    if stages:
+        growth_t1 = None if t1 is None else replace(t1, rule="refractory")
+        grower = Stepper(
+            mesh,
+            terms,
+            linear,
+            rule or TimeStepRule(),
+            growth_t1,
+            stepper.flow_velocity,
+            threads=threads,
+        )
+        final_target = mesh.target_area.copy()
+        try:
+            # The final targets too: grown by the paper's rule, the last stage chattered (5672
+            # T1s in 40 000 steps at an LB of 60); the paper's rule then starts near rest.
+            for stage in [*stages, final_target.copy()]:
+                mesh.target_area[:] = stage
+                done, residual = _dynamics(
+                    grower,
+                    mesh,
+                    face_first,
+                    fixed_vertices,
+                    free,
+                    stage_tolerance,
+                    max_steps - steps,
+                    records,
+                )
+                steps += done
+        finally:
+            mesh.target_area[:] = final_target
+    # After a staged growth the refractory rule finishes too: the paper's, which flips an edge
+    # short at rest, chattered at the end of one (358 T1s in 5000 steps at an LB of 60, an edge
+    # whose equilibrium length is below epsilon in both of its topologies).
+    finisher = grower if stages else stepper
     for _ in range(20):
-        while steps < max_steps:
-            info = stepper.step(mesh, face_first, fixed_vertices)
-            steps += 1
-            records.extend(info.t1_records)
-            residual = float(np.max(np.linalg.norm(stepper.work.force[free], axis=1)))
-            if residual < max(coarse_tolerance, tolerance) and not info.t1_records:
-                break
+        done, residual = _dynamics(
+            finisher,
+            mesh,
+            face_first,
+            fixed_vertices,
+            free,
+            max(coarse_tolerance, tolerance),
+            max_steps - steps,
+            records,
+        )
+        steps += done
         if residual < tolerance:
             break
-        residual = _minimise(mesh, face_first, stepper, free, tolerance, 20_000)
-        if t1 is None or np.min(stepper.work.edge_lengths) >= t1.epsilon:
+        residual = _polish(mesh, face_first, finisher, free, tolerance)
+        if t1 is None or stages or np.min(finisher.work.edge_lengths) >= t1.epsilon:
             break
     return RelaxReport(
         residual,
         steps,
         records,
         bool(residual < tolerance),
-        "linear-friction dynamics + L-BFGS + Newton-Krylov",
+        (f"{len(stages)} growth stages + " if stages else "")
+        + "linear-friction dynamics + L-BFGS + Newton-Krylov",
     )
+
+
+def _polish(
+    mesh: Mesh,
+    face_first: np.ndarray,
+    stepper: Stepper,
+    free: np.ndarray,
+    tolerance: float,
+    attempts: int = 5,
+) -> float:
+    """:func:`_minimise` again from where it stopped while each attempt at least halves max |F|
+    and it is above ``tolerance``; returns the residual [gamma h].
+
+    A restart drops L-BFGS's curvature pairs, gathered far from the minimum, and gives
+    Newton-Krylov a new start: an LB of 60 areas in 35 x 24 (P0 = 2917 Pa) stopped at 1.2e-8
+    gamma h after the first attempt and reached 2.5e-10 in the second (0.6 CPU s).
+    """
+    residual = _minimise(mesh, face_first, stepper, free, tolerance, 20_000)
+    for _ in range(attempts - 1):
+        if residual < tolerance:
+            break
+        before = mesh.positions.copy()
+        again = _minimise(mesh, face_first, stepper, free, tolerance, 20_000)
+        if not again < 0.5 * residual:
+            if again > residual:  # L-BFGS lowers E, not max |F|: keep the better foam
+                mesh.positions[:] = before
+                stepper.evaluate(mesh, face_first)
+            return min(again, residual)
+        residual = again
+    return residual
+
+
+def _dynamics(
+    stepper: Stepper,
+    mesh: Mesh,
+    face_first: np.ndarray,
+    fixed_vertices: np.ndarray,
+    free: np.ndarray,
+    tolerance: float,
+    budget: int,
+    records: list[Any],
+) -> tuple[int, float]:
+    """Steps until max |F| over ``free`` < ``tolerance`` after a step without T1, or ``budget``
+    steps; the T1 records are appended to ``records``. Returns (steps, residual [gamma h])."""
+    residual = np.inf
+    steps = 0
+    while steps < budget:
+        info = stepper.step(mesh, face_first, fixed_vertices)
+        steps += 1
+        records.extend(info.t1_records)
+        residual = float(np.max(np.linalg.norm(stepper.work.force[free], axis=1)))
+        if residual < tolerance and not info.t1_records:
+            break
+    return steps, residual
 
 
 def relax_with_line_fixed(

@@ -314,8 +314,18 @@ def _relaxed_mesh(mesh, terms, t1, friction, rule, scene, extra, notes) -> Mesh:
     ``extra["relax"]["reused"]`` says where the state came from ("computed", "memory", "disk").
     """
     tolerance, max_steps = scene["vertex.relax_tolerance"], scene["vertex.relax_max_steps"]
+    stages = scene["vertex.relax_stage_from"], scene["vertex.relax_stage_factor"]
     key = fingerprint(
-        "vertex.relax", mesh, terms, t1, friction, rule, tolerance, max_steps, source_hash("vertex")
+        "vertex.relax",
+        mesh,
+        terms,
+        t1,
+        friction,
+        rule,
+        tolerance,
+        max_steps,
+        *stages,
+        source_hash("vertex"),
     )
 
     def compute() -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -329,6 +339,8 @@ def _relaxed_mesh(mesh, terms, t1, friction, rule, scene, extra, notes) -> Mesh:
             friction=friction,
             rule=rule,
             threads=scene["vertex.threads"],
+            stage_from=stages[0],
+            stage_factor=stages[1],
         )
         info = {
             "residual_force_gamma_h": float(report.residual),

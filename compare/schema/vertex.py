@@ -36,6 +36,26 @@ VERTEX = {
     "relax_max_steps": Key(
         "int", 200_000, low=1, doc="give up relaxing after this many steps", role="accuracy"
     ),
+    "relax_stage_from": Key(
+        "float",
+        50.0,
+        low=1.0,
+        low_open=True,
+        doc="a bubble whose target area exceeds its area more than this many times (an inflated "
+        "large bubble) is grown to it in stages during the relaxation, each stage relaxed "
+        "before the next (vertex.growth); a value above every LB's area ratio (e.g. 1e6) "
+        "relaxes in one stage",
+        role="accuracy",
+    ),
+    "relax_stage_factor": Key(
+        "float",
+        1.25,
+        low=1.0,
+        high=100.0,
+        low_open=True,
+        doc="growth of a staged bubble's target area per relaxation stage",
+        role="accuracy",
+    ),
     "dt_max": Key(
         "float",
         0.05,
