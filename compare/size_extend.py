@@ -35,7 +35,7 @@ import pandas as pd
 
 from . import theory
 from .cache import json_ready
-from .experiments import SweepOptions
+from .experiments import SweepOptions, seed_changes_the_foam
 from .scene import Scene, SceneError
 from .size_outputs import UNITS, read_written_study
 from .size_study import (
@@ -81,7 +81,8 @@ def _not_staged(row: dict[str, Any], scene: Scene, k: float, scale_pressure: boo
     stage_from, factor = sized["vertex.relax_stage_from"], sized["vertex.relax_stage_factor"]
     if 2.0 * ratio <= stage_from and sized["foam.polydispersity"] == 0.0:
         return True  # the jitter (a few per cent) does not halve a small bubble's area
-    for seed in range(sized["foam.seed"], sized["foam.seed"] + max(int(row["runs"]), 1)):
+    members = max(int(row["runs"]), 1) if seed_changes_the_foam(sized) else 1
+    for seed in range(sized["foam.seed"], sized["foam.seed"] + members):
         network = build_foam(sized.with_overrides([f"foam.seed={seed}"]))
         if growth_stages(network.target_area, network.areas(), stage_from, factor):
             return False

@@ -41,10 +41,12 @@ VERTEX = {
         50.0,
         low=1.0,
         low_open=True,
-        doc="a bubble whose target area exceeds its area more than this many times (an inflated "
-        "large bubble) is grown to it in stages during the relaxation, each stage relaxed "
-        "before the next (vertex.growth); a value above every LB's area ratio (e.g. 1e6) "
-        "relaxes in one stage",
+        units="target area / initial area",
+        doc="a bubble whose target area exceeds its initial area more than this many times (an "
+        "inflated large bubble) is grown in stages during the relaxation, each stage relaxed "
+        "before the next, with the refractory T1 rule (vertex.growth); at the default an LB "
+        "of up to ~48 areas relaxes in one stage as before (an LB of 60 or 100 did not relax "
+        "in one: physics-findings item 22); 1e6: never staged",
         role="accuracy",
     ),
     "relax_stage_factor": Key(
@@ -53,7 +55,10 @@ VERTEX = {
         low=1.0,
         high=100.0,
         low_open=True,
-        doc="growth of a staged bubble's target area per relaxation stage",
+        units="ratio per stage",
+        doc="growth of a staged bubble's target area from one relaxation stage to the next "
+        "(its initial area times 1.25, 1.25^2, ..., then its target: 20 stages for an LB of "
+        "100 areas)",
         role="accuracy",
     ),
     "dt_max": Key(

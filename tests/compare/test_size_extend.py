@@ -158,6 +158,35 @@ def test_a_written_study_of_another_scene_is_refused_by_name(
         )
 
 
+def _without_staging_keys(folder):
+    """The written study as the code before vertex.relax_stage_* wrote it (no such keys)."""
+    path = folder / "size_scan.json"
+    record = json.loads(path.read_text())
+    for key in ("relax_stage_from", "relax_stage_factor"):
+        del record["scene"]["vertex"][key]
+    path.write_text(json.dumps(record))
+
+
+@pytest.mark.parametrize(("stage_from", "joins"), [(50.0, True), (9.5, True), (8.0, False)])
+def test_a_study_written_before_the_staging_keys_joins_when_none_of_its_lbs_is_staged(
+    fake_model, tmp_path, stage_from, joins
+):
+    """Written at LB 4 and 9 before the staged growth existed (relaxed in one stage): its rows
+    join while this study's vertex.relax_stage_from grows neither LB in stages (the unjittered
+    honeycomb's LB of 9 areas starts at 1 area: a ratio of exactly 9, so 9.5 leaves it in one
+    stage and 8 does not), else the key and the LB are named."""
+    _written(tmp_path / "a", ALL[:2])
+    _without_staging_keys(tmp_path / "a")
+    scene = load_scene("quick", [*OVERRIDES, f"vertex.relax_stage_from={stage_from}"])
+    options = SweepOptions(workers=1)
+    if joins:
+        joined = extended_size_study(scene, "vertex", [18.0], options, [tmp_path / "a"], K)
+        assert joined.table["area_ratio"].tolist() == [4.0, 9.0, 18.0]
+    else:
+        with pytest.raises(SceneError, match="relax_stage_.* LB of 9 areas would be relaxed"):
+            extended_size_study(scene, "vertex", [18.0], options, [tmp_path / "a"], K)
+
+
 def test_a_folder_that_is_no_size_study_is_refused(tmp_path):
     scene = load_scene("quick", OVERRIDES)
     with pytest.raises(SceneError, match="size_scan.json, size_scan.csv"):
