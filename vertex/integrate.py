@@ -638,7 +638,8 @@ def relax(
     paper's rule, whatever ``t1.rule``), until max |F| < ``coarse_tolerance`` (the large bubble's
     inflation needs these T1s; with an implicit gas term down to at most
     :data:`IMPLICIT_COARSE_TOLERANCE`); (2) L-BFGS on E then polishes to ``tolerance`` at fixed
-    topology.
+    topology, with Newton-Krylov after it, restarted while each attempt halves max |F|
+    (:func:`_polish`).
     If the polished foam has an edge shorter than epsilon, a T1 is done and both stages repeat.
 
     A bubble whose target area exceeds its area more than ``stage_from`` times (an inflated
