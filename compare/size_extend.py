@@ -66,12 +66,16 @@ VARIED_PER_SIZE = frozenset(
 # Scene keys added to the schema after a study may have been written, each with the test that
 # its value leaves a written row measured as it was (the code before the key). A written scene
 # without such a key joins when every written row passes; any other absent key is refused.
-def _not_staged(row: dict[str, Any], scene: Scene, k: float, scale_pressure: bool) -> bool:
-    """Whether no foam of the row is grown in stages by the relaxation at this scene's
+def _not_staged(
+    row: dict[str, Any], scene: Scene, model: str, k: float, scale_pressure: bool
+) -> bool:
+    """Whether no foam of the row is grown in stages by the vertex relaxation at this scene's
     ``vertex.relax_stage_from``: every seed it may have run (foam.seed + 0 .. runs - 1, the
     ensemble members of :func:`compare.experiments.velocity_scenes`) is built and its target
     areas set against its initial areas (:func:`vertex.growth.growth_stages`), since jitter
     moves an inflated LB's initial area by a few per cent (an LB of 40: 39.1 .. 41.2 times)."""
+    if model != "vertex":
+        return True  # the Potts model never reads the vertex section
     from vertex.growth import growth_stages
 
     from .foam.build import build_foam
@@ -195,7 +199,7 @@ def _check(
     tests = {LATER_KEYS[key]: key for key in later}  # the staging's two keys: one test
     for test, key in tests.items():
         for row in written.table.to_dict(orient="records"):
-            if not test(row, scene, k, scale_pressure):
+            if not test(row, scene, model, k, scale_pressure):
                 raise _refuse(
                     folder,
                     f"scene key {key}",

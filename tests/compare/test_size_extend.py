@@ -70,17 +70,17 @@ def fake_model(monkeypatch):
     monkeypatch.setattr(size_study, "threshold_and_velocity", fake_measurement)
 
 
-def _study(ratios, scene=None):
+def _study(ratios, scene=None, model="vertex"):
     scene = scene or load_scene("quick", OVERRIDES)
-    return size_study.size_study(scene, "vertex", ratios, SweepOptions(workers=1), K)
+    return size_study.size_study(scene, model, ratios, SweepOptions(workers=1), K)
 
 
-def _written(folder, ratios):
+def _written(folder, ratios, model="vertex"):
     folder.mkdir()
     scene = load_scene("quick", OVERRIDES)
     command = f"foam study size quick --area-ratios {','.join(map(str, ratios))}"
-    study = _study(ratios, scene)
-    write_size_study(study, folder, scene, "vertex", command)
+    study = _study(ratios, scene, model)
+    write_size_study(study, folder, scene, model, command)
     return study
 
 
@@ -167,24 +167,28 @@ def _without_staging_keys(folder):
     path.write_text(json.dumps(record))
 
 
-@pytest.mark.parametrize(("stage_from", "joins"), [(50.0, True), (9.5, True), (8.0, False)])
+@pytest.mark.parametrize(
+    ("stage_from", "model", "joins"),
+    [(50.0, "vertex", True), (9.5, "vertex", True), (8.0, "vertex", False), (8.0, "potts", True)],
+)
 def test_a_study_written_before_the_staging_keys_joins_when_none_of_its_lbs_is_staged(
-    fake_model, tmp_path, stage_from, joins
+    fake_model, tmp_path, stage_from, model, joins
 ):
     """Written at LB 4 and 9 before the staged growth existed (relaxed in one stage): its rows
     join while this study's vertex.relax_stage_from grows neither LB in stages (the unjittered
     honeycomb's LB of 9 areas starts at 1 area: a ratio of exactly 9, so 9.5 leaves it in one
-    stage and 8 does not), else the key and the LB are named."""
-    _written(tmp_path / "a", ALL[:2])
+    stage and 8 does not), else the key and the LB are named. A Potts study never reads the
+    vertex section: it joins whatever the staging."""
+    _written(tmp_path / "a", ALL[:2], model)
     _without_staging_keys(tmp_path / "a")
     scene = load_scene("quick", [*OVERRIDES, f"vertex.relax_stage_from={stage_from}"])
     options = SweepOptions(workers=1)
     if joins:
-        joined = extended_size_study(scene, "vertex", [18.0], options, [tmp_path / "a"], K)
+        joined = extended_size_study(scene, model, [18.0], options, [tmp_path / "a"], K)
         assert joined.table["area_ratio"].tolist() == [4.0, 9.0, 18.0]
     else:
         with pytest.raises(SceneError, match="relax_stage_.* LB of 9 areas would be relaxed"):
-            extended_size_study(scene, "vertex", [18.0], options, [tmp_path / "a"], K)
+            extended_size_study(scene, model, [18.0], options, [tmp_path / "a"], K)
 
 
 def test_a_folder_that_is_no_size_study_is_refused(tmp_path):
