@@ -4,9 +4,10 @@ A large bubble made by raising one bubble's target area (the paper's "inflate") 
 area of a small bubble with a target 60 to 100 times larger. Relaxed in one go, its gas
 pressure starts at that ratio times the others' and drives the bubbles around it at the
 displacement cap through T1s far from equilibrium; in the size study's foams (LB of 60 areas in
-35 x 24, 100 in 45 x 30, stiff gas) this ends with T1s that the geometry refuses (the turned
-edge would cross a neighbouring film), their ends held, and the foam pushing on them: max |F|
-stays at 6 - 7 gamma h for good (docs/physics-findings.md, item 22). Growing the target area by
+35 x 24, 100 in 45 x 30, stiff gas) this ends with T1s that :func:`vertex.topology.perform_t1`
+refuses, their films' ends held, and the foam pushing on them: at LB 60, 1819 T1s done and
+1 195 351 refused in 200 000 steps, max |F| still 0.45 gamma h (docs/physics-findings.md,
+item 22). Growing the target area by
 a bounded factor per stage, each stage relaxed before the next, keeps the foam near equilibrium
 so each stage's T1s are few and local.
 """

@@ -646,7 +646,7 @@ def relax(
     large bubble) is first grown in stages (:func:`vertex.growth.growth_stages`): its target
     rises by ``stage_factor`` per stage up to its target, and each stage runs the dynamics to
     ``coarse_tolerance`` with the refractory T1 rule (the paper's chatters under a stiff gas:
-    3896 T1s in one stage of 20 000 steps at an LB of 60 areas, P0 = 2917 Pa). The relaxation
+    8539 T1s in 60 000 steps at an LB of 60 areas, P0 = 2917 Pa, against 32). The relaxation
     above then follows, with the refractory rule too, and an edge left shorter than epsilon at
     rest is kept (it flips once it shrinks in the flow). The stages share ``max_steps``.
 
