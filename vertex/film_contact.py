@@ -31,13 +31,20 @@ in the squeezed-triangle case, the order of the paper's own T1, which moves 3.7 
 epsilon = 0.05 (vertex/t1_rule.py) and leaves the gas pressure to restore it. (Placing Q where
 D and E keep their areas instead, a 2 x 2 solve since an area is linear in one vertex's
 position, was tried: Q jumped 0.31 sqrt(A) there and a later event left a vertex on a film.)
-If the reconnected network would break (non-positive area, crossing films), the contact is
-refused and nothing changes.
+If the reconnected network would break (non-positive area, crossing films), or the new film
+would lie in a closed corner of its own, the zip is tried: B's wedge beyond v (between the rest
+e2' of e2 and B's other film f at v) may be a sliver too, and then the facing films go on
+zipping; B's new corner P slides along e2' to where that wedge is ``REOPEN`` x ``distance``
+wide (:func:`_zip`; one vertex moves, B gives the triangle of f and its moved copy, 0.5 |f|
+``REOPEN`` ``distance``, to the bubble beyond f, and C changes by the thin triangle a, v, P').
+Then the paper's T1 on e1. If all break the network, the contact is refused and nothing
+changes.
 
 Conserved: degree 3, V - E + F = 0 (a T1's counts), the total area exactly, every vertex
-position, the gas of every bubble except B's sliver and the triangle above (``area_moved``
-records the larger). Lost: the line energy of the double film (one film now lies where two did:
--0.20 sqrt(A) of film in the case). Refused: B or D with three sides (it would keep two; a
+position (in place; the zip moves P only), the gas of every bubble except B's sliver and the
+triangle above, and the zip's two triangles (``area_moved`` records the largest change).
+Lost: the line energy of the double film (one film now lies where two did: -0.20 sqrt(A) of
+film in the case). Refused: B or D with three sides (it would keep two; a
 closing triangle is ``effects.t2``'s), a vertex meeting a film away from its corners (a neck of
 B: pinching B in two is not modelled), the four bubbles or five films not distinct.
 """
@@ -57,8 +64,12 @@ from .topology_kernels import face_walk_kernel
 
 __all__ = ["ContactRecord", "ContactWatch", "contact_pairs", "resolve_contact"]
 
-ORDER = ("in place", "T1")  # in place first: the T1 moves two vertices by half of e1
-REOPEN = 2.0  # the other corner of a film reconnected in place is open by this x distance
+# In place first (no vertex moves), then the zip (one vertex moves along the closed wedge),
+# then the T1 (two vertices move by half of e1).
+ORDER = ("in place", "zip", "T1")
+# The other corner of a film reconnected in place is open by this x distance, and the zip
+# stops where B's wedge is open by this x distance.
+REOPEN = 2.0
 CAPACITY = 64  # contact pairs returned by one scan (there are one or two in the cases met)
 
 
@@ -183,7 +194,9 @@ class ContactRecord:
     refused : bool
     reason : str
     kind : str
-        ``"in place"`` (no vertex moved), ``"T1"`` (a short e1: the paper's T1) or ``"split"``
+        ``"in place"`` (no vertex moved), ``"zip"`` (in place, then B's new corner slid along
+        e2 until B's wedge opens, :func:`_zip`), ``"T1"`` (a short e1: the paper's T1) or
+        ``"split"``
         (a neck pinched shut, :mod:`vertex.neck`); ``""`` when refused before any was tried.
     new_bubble : int
         The id of the part a split made (-1 otherwise).
@@ -274,7 +287,8 @@ def resolve_contact(
     ``vertex_half`` leaves v along B, ``side_half`` is B's side e2 it touches (as returned by
     :func:`contact_pairs`); ``distance`` [sqrt(A)] their distance. A side e1 shorter than
     ``short_length`` (epsilon) [sqrt(A)] gets the paper's T1 (turned, ``new_length``
-    epsilon'); a longer one is reconnected in place. ``contact_distance`` [sqrt(A)] (the
+    epsilon', the zip if the T1 breaks the network); a longer one is reconnected in place,
+    else zipped, else by the T1 (``ORDER``). ``contact_distance`` [sqrt(A)] (the
     scan's, default ``distance``) is how close a corner the reconnection would close must be to
     refuse it. ``neck``: ``"refuse"`` or ``"split"`` (a neck with no corner that can be
     reconnected splits its bubble, :func:`vertex.neck.split_neck`; the mesh's arrays are then
@@ -336,12 +350,13 @@ def resolve_contact(
     # sub-epsilon length and the corner at its other end would close as the first opened:
     # film 207 of the squeezed-triangle case was reconnected back and forth 89 times at
     # 0.19 epsilon, the gap 0.0046 closing alternately at each end.
-    order = ("T1",) if length < short_length else ORDER
+    order = ("T1", "zip") if length < short_length else ORDER
     for kind in order:
-        if kind == "in place":
-            work = _in_place(mesh, h, vertex, contact_distance)
+        if kind in ("in place", "zip"):
+            zip_length = None if kind == "in place" else max(new_length, REOPEN * contact_distance)
+            work = _in_place(mesh, h, vertex, contact_distance, zip_length, bubble, side_half >> 1)
             if work is None:
-                reasons.append("in place it breaks the network or closes a corner of its own")
+                reasons.append(f"{kind}: it breaks the network or closes a corner of its own")
                 continue
         else:
             work = mesh.copy()
@@ -394,11 +409,23 @@ def _split(
     return record
 
 
-def _in_place(mesh: Mesh, h: int, vertex: int, distance: float) -> Mesh | None:
+def _in_place(
+    mesh: Mesh,
+    h: int,
+    vertex: int,
+    distance: float,
+    zip_length: float | None = None,
+    bubble: int = -1,
+    film: int = -1,
+) -> Mesh | None:
     """The in-place reconnection of the side of half-edge ``h`` on a copy of ``mesh``, or None
     when it would break the network or leave the new film in a closed corner itself (the films
     around it lie in two nearly straight pairs: then both reconnections close a corner, and
-    in place they would flip back and forth, step after step)."""
+    in place they would flip back and forth, step after step).
+
+    ``zip_length`` [sqrt(A)]: the zip (:func:`_zip`, with B = ``bubble`` and e2 = ``film``):
+    B's new corner P slides along the rest of e2 until B's wedge there is open by ``REOPEN`` x
+    ``distance``, leaving at least ``zip_length`` of e2. None: in place, no vertex moved."""
     work = mesh.copy()
     u, w, c, d, frame = _rewire(work, h)
     # v and a in u's frame: v is u (e1 leaves v) or w (e1 ends at v).
@@ -411,6 +438,8 @@ def _in_place(mesh: Mesh, h: int, vertex: int, distance: float) -> Mesh | None:
         work.positions[w] = point - frame * mesh.box
 
     place(a_point)  # Q, the other end, where a was: no vertex moves
+    if zip_length is not None and not _zip(work, u, bubble, film, distance, zip_length):
+        return None
     if network_problem(work) is not None:
         return None
     # Hysteresis: the corner at e1's other end must be open by twice the contact distance
@@ -426,6 +455,47 @@ def _in_place(mesh: Mesh, h: int, vertex: int, distance: float) -> Mesh | None:
         if between >> 1 == h >> 1 and lengths[h >> 1] >= 2.0 * gap[k]:
             return None  # the new film closes a corner of its own
     return work
+
+
+def _zip(work: Mesh, vertex: int, bubble: int, film: int, distance: float, keep: float) -> bool:
+    """Slide B's new corner P (= v) along the rest e2' of e2, after :func:`_rewire`.
+
+    Why: when B's wedge beyond v (between e2' and B's other film f at v) is closed too, the
+    sliver of B does not end at v: the two facing films go on zipping into one (the new film,
+    from Q) while the wedge is thinner than the contact distance, and the junction P stops where
+    it opens. The squeezed-triangle case: film 137 (0.051) between bubble 30's spike at vertex
+    84 and its 3-degree wedge at 83, 0.41 long to vertex 60 and 0.019 wide there; in place
+    closes bubble 41's corner at 84 (83 at 0.011 of film 139), the T1 swings film 138 across
+    101. P goes to the point of e2' where the wedge is ``REOPEN`` x ``distance`` wide, at most
+    to ``keep`` [sqrt(A)] from e2's far end b (epsilon': the length of a T1's new film). P' lies
+    on the segment P..b, so the bubble beyond e2 changes only by the thin triangle of Q, P and
+    P'; B gives the triangle between f and its moved copy to the bubble beyond f, of area
+    0.5 |f| ``REOPEN`` ``distance`` (the base |P P'| times sin of the wedge is the width
+    ``REOPEN`` ``distance``) unless P stops at ``keep``. Returns False
+    (``work`` then to be discarded) when e2' is not longer than ``keep`` (no room to zip).
+    """
+    face = work.half_edge_face
+    vectors = _edge_vectors(work)
+
+    def along(half: int) -> np.ndarray:
+        return vectors[half >> 1] * (1 - 2 * (half & 1))
+
+    rows = [int(x) for x in work.vertex_half_edges[vertex]]
+    leaving = [x for x in rows if face[x] == bubble]
+    arriving = [x ^ 1 for x in rows if face[x ^ 1] == bubble]
+    if len(leaving) != 1 or len(arriving) != 1:
+        return False
+    # From P: to b along e2' and to w along f.
+    out, back = along(leaving[0]), -along(arriving[0])
+    to_b, to_w = (out, back) if leaving[0] >> 1 == film else (back, out)
+    length = float(np.hypot(*to_b))
+    if length <= keep:
+        return False
+    unit = to_b / length
+    sine = abs(float(np.cross(unit, to_w))) / max(float(np.hypot(*to_w)), 1e-300)
+    opened = REOPEN * distance / max(sine, 1e-300)
+    work.positions[vertex] += min(opened, length - keep) * unit
+    return True
 
 
 def _neck_corner(mesh: Mesh, vertex_half: int, side_half: int) -> tuple[int, int, float] | None:
