@@ -36,7 +36,8 @@ would lie in a closed corner of its own, the zip is tried: B's wedge beyond v (b
 e2' of e2 and B's other film f at v) may be a sliver too, and then the facing films go on
 zipping; B's new corner P slides along e2' to where that wedge is ``REOPEN`` x ``distance``
 wide (:func:`_zip`; one vertex moves, B gives the triangle of f and its moved copy, 0.5 |f|
-``REOPEN`` ``distance``, to the bubble beyond f, and C changes by the thin triangle a, v, P').
+``REOPEN`` ``distance``, to the bubble beyond f, and C gains the thin triangle a, P', b, part
+of B's sliver).
 Then the paper's T1 on e1. If all break the network, the contact is refused and nothing
 changes.
 
@@ -217,6 +218,11 @@ class ContactRecord:
     kind: str = ""
     lasting: bool = False
     new_bubble: int = -1
+
+
+def _cross(x: np.ndarray, y: np.ndarray) -> float:
+    """The z component of x cross y for two 2-vectors."""
+    return float(x[0] * y[1] - x[1] * y[0])
 
 
 def _tail(mesh: Mesh, h: int) -> int:
@@ -468,11 +474,12 @@ def _zip(work: Mesh, vertex: int, bubble: int, film: int, distance: float, keep:
     closes bubble 41's corner at 84 (83 at 0.011 of film 139), the T1 swings film 138 across
     101. P goes to the point of e2' where the wedge is ``REOPEN`` x ``distance`` wide, at most
     to ``keep`` [sqrt(A)] from e2's far end b (epsilon': the length of a T1's new film). P' lies
-    on the segment P..b, so the bubble beyond e2 changes only by the thin triangle of Q, P and
-    P'; B gives the triangle between f and its moved copy to the bubble beyond f, of area
-    0.5 |f| ``REOPEN`` ``distance`` (the base |P P'| times sin of the wedge is the width
-    ``REOPEN`` ``distance``) unless P stops at ``keep``. Returns False
-    (``work`` then to be discarded) when e2' is not longer than ``keep`` (no room to zip).
+    on the segment P..b, so the bubble beyond e2 gains only the thin triangle Q, P', b (part of
+    B's sliver Q, P, b: P is within ``distance`` of e2 = Q..b); B gives the triangle between f
+    and its moved copy to the bubble beyond f, of area 0.5 |f| ``REOPEN`` ``distance`` (the
+    base |P P'| times sin of the wedge is the width ``REOPEN`` ``distance``) unless P stops at
+    ``keep``. Returns False (``work`` then to be discarded) when e2' is not longer than
+    ``keep`` (no room to zip).
     """
     face = work.half_edge_face
     vectors = _edge_vectors(work)
@@ -492,7 +499,7 @@ def _zip(work: Mesh, vertex: int, bubble: int, film: int, distance: float, keep:
     if length <= keep:
         return False
     unit = to_b / length
-    sine = abs(float(np.cross(unit, to_w))) / max(float(np.hypot(*to_w)), 1e-300)
+    sine = abs(_cross(unit, to_w)) / max(float(np.hypot(*to_w)), 1e-300)
     opened = REOPEN * distance / max(sine, 1e-300)
     work.positions[vertex] += min(opened, length - keep) * unit
     return True

@@ -14,7 +14,7 @@ import pytest
 
 from tests.vertex.test_topology import honeycomb, sides
 from vertex import GasPressure, LineTension, PlateFriction, T1Settings, TimeStepRule, VertexModel
-from vertex.film_contact import ContactWatch, contact_pairs, resolve_contact
+from vertex.film_contact import ContactWatch, _cross, contact_pairs, resolve_contact
 from vertex.geometry import face_areas, face_first_half_edges
 from vertex.step_guard import network_problem
 from vertex.topology import check_topology, edge_lengths
@@ -159,6 +159,98 @@ def test_a_short_side_gets_the_papers_t1_and_its_hysteresis():
     assert record.kind == "T1" and record.edge == e1
     assert edge_lengths(mesh)[e1] == pytest.approx(0.075, rel=1e-9)
     check_topology(mesh)
+
+
+def _thin_wedge_beyond(mesh, v, e1, e2, along=0.30, width=0.03):
+    """Make B's wedge beyond v thin too: B's other film f at v (from its other corner w) is
+    laid along the rest of e2, w moved to ``along`` past v and ``width`` inside B [sqrt(A)].
+    Returns (w, f)."""
+    nxt, face = mesh.half_edge_next, mesh.half_edge_face
+    own = np.flatnonzero(face == 9)
+    h = next(int(x) for x in own if x >> 1 == e1)  # v -> a
+    into = next(int(x) for x in own if int(nxt[x]) == h)  # w -> v
+    g = int(nxt[h])  # a -> b
+    step = lambda x: (  # noqa: E731
+        mesh.positions[mesh.edge_vertices[x >> 1, 1 - (x & 1)]]
+        + mesh.edge_shift[x >> 1] * (1 - 2 * (x & 1)) * mesh.box
+        - mesh.positions[mesh.edge_vertices[x >> 1, x & 1]]
+    )
+    unit = step(g) / np.hypot(*step(g))
+    inward = np.array([-unit[1], unit[0]])
+    w = int(mesh.edge_vertices[into >> 1, into & 1])
+    w_seen_from_v = mesh.positions[v] - step(into)
+    mesh.positions[w] += mesh.positions[v] + along * unit + width * inward - w_seen_from_v
+    assert network_problem(mesh) is None
+    return w, into >> 1
+
+
+def _triangle(p, q, r):
+    return 0.5 * abs(_cross(q - p, r - p))
+
+
+def test_the_zip_slides_the_new_corner_until_the_wedge_is_open(monkeypatch):
+    """The zip: after the T1's connectivity, B's new corner P (v) slides along the rest e2' of
+    e2 to where B's old wedge between e2' and f is REOPEN x distance wide. Asserted: only P
+    moves, along e2', by REOPEN d / sin(wedge); the old wedge is REOPEN d wide at P'; the bubble
+    beyond e2 gains the thin triangle (a, P', b) only; B gives the triangle of f and its
+    moved copy, 0.5 |f| REOPEN d, to the bubble beyond f; the total area is exact and the
+    network valid. (ORDER is set to the zip alone: in place is valid here and would be taken.)"""
+    import vertex.film_contact as film_contact
+    from vertex.film_contact import REOPEN, _edge_vectors
+
+    monkeypatch.setattr(film_contact, "ORDER", ("zip",))
+    distance = 0.01
+    mesh, v, e1, e2 = _closed_corner()
+    w, f = _thin_wedge_beyond(mesh, v, e1, e2)
+    vertex_half, side_half, gap, _ = contact_pairs(mesh, face_first_half_edges(mesh), distance)
+    assert int(mesh.edge_vertices[vertex_half[0] >> 1, vertex_half[0] & 1]) == v
+    c = int(mesh.half_edge_face[side_half[0] ^ 1])  # beyond e2
+    a = int(mesh.edge_vertices[int(mesh.half_edge_next[vertex_half[0]]) >> 1][0])
+    a = a if a != v else int(mesh.edge_vertices[e1][1])
+    vectors = _edge_vectors(mesh)
+    # Points in v's frame: P = v, w and b (e2's far end), a.
+    p = mesh.positions[v].copy()
+    to_w = -vectors[f] if mesh.edge_vertices[f, 1] == v else vectors[f]
+    w_point = p + to_w
+    e2_half = int(side_half[0])
+    e2_step = vectors[e2] * (1 - 2 * (e2_half & 1))
+    to_a = vectors[e1] if mesh.edge_vertices[e1, 0] == v else -vectors[e1]
+    a_point = p + to_a
+    b_point = a_point + e2_step
+    to_b = b_point - p
+    sine = abs(_cross(to_b, to_w)) / (np.hypot(*to_b) * np.hypot(*to_w))
+    before_areas, before_positions = face_areas(mesh), mesh.positions.copy()
+    record = resolve_contact(
+        mesh, int(vertex_half[0]), int(side_half[0]), gap[0], 0.05, 0.075, distance
+    )
+    assert not record.refused, record.reason
+    assert record.kind == "zip" and record.edge == e1
+    check_topology(mesh)  # degree 3, V - E + F = 0, positive areas, no crossing films
+    moved_vertices = np.flatnonzero(np.any(mesh.positions != before_positions, axis=1))
+    assert moved_vertices.tolist() == [v]
+    shift = mesh.positions[v] - before_positions[v]
+    assert abs(_cross(shift, to_b)) < 1e-12 * np.hypot(*to_b)  # along e2'
+    assert float(shift @ to_b) > 0
+    assert np.hypot(*shift) == pytest.approx(REOPEN * distance / sine, rel=1e-9)
+    p_new = p + shift
+    # The old wedge (P..w) is REOPEN x distance wide at P'.
+    width = abs(_cross(to_w, p_new - p)) / np.hypot(*to_w)
+    assert width == pytest.approx(REOPEN * distance, rel=1e-9)
+    moved = face_areas(mesh) - before_areas
+    assert abs(moved.sum()) < 1e-12
+    assert np.count_nonzero(np.abs(moved) > 1e-12) <= 4
+    # Beyond e2 (C): the thin triangle (a, P', b), part of B's sliver (a, v, b).
+    assert moved[c] == pytest.approx(_triangle(a_point, p_new, b_point), rel=1e-9)
+    sliver = _triangle(a_point, p, b_point)
+    assert moved[c] < sliver <= 0.5 * np.hypot(*e2_step) * gap[0] * (1 + 1e-9)
+    # B: its sliver (a, v, b) and the triangle of f and its moved copy, 0.5 |f| REOPEN d.
+    given = _triangle(p, p_new, w_point)
+    assert given == pytest.approx(0.5 * np.hypot(*to_w) * REOPEN * distance, rel=1e-9)
+    assert -moved[record.bubble] == pytest.approx(sliver + given, rel=1e-9)
+    assert record.area_moved == pytest.approx(np.abs(moved).max())
+    # The contact is gone and B's corner at P' is no longer closed.
+    _, _, after_gap, _ = contact_pairs(mesh, face_first_half_edges(mesh), distance)
+    assert after_gap.size == 0
 
 
 def _pinched_hexagon(gap=0.004):
