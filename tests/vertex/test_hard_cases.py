@@ -143,43 +143,45 @@ def _squeezed_with_contacts(extra: list[str]):
     return run, probe, probe.model
 
 
-def test_film_contacts_carry_the_squeezed_triangle_past_its_closed_corner():
+def test_film_contacts_carry_the_squeezed_triangle_to_its_end():
     """With ``effects.film_contact`` the corner that ended the run is reconnected, and the run
-    goes on with the invariants at every sample; a safer step does the same.
+    reaches its end (0.73 reduced) with the invariants at every sample; a safer step does too.
 
     The first contact is the geometry that broke the run without it: hexagon 53's corner at
     vertex 129 closed, its 0.20-long side 207 lying on the LB's film 168, vertex 132 within
     0.01 of it (measured 0.0098 at 0.2278 reduced; it broke at 0.2295 without the effect).
-    Known limit, kept here on purpose: the run still stops before its end. Measured at 0.5348
-    of 0.73 reduced (26 contacts, no film reconnected more than 6 times; before the flip-back
-    rules of vertex/film_contact.py, 136 contacts, film 207 reconnected 89 times, stop at
-    0.546 at a neck) where film 137 (0.051 long, about epsilon) has both its end corners
-    closed: in place closes the other one, the paper's T1 would cross film 101, and vertex 83
-    goes through film 103 of bubble 30. The neck split (effects.film_contact.neck = "split")
-    is not reached before that. Tolerances: the safer run (time-step safety 0.25) stopped at
-    0.53482 against 0.53477, at the same films; asserted 0.01 reduced and 0.03 sqrt(A) on the
-    LB path.
+    Without the zip the run stopped at 0.5348 where film 137 (0.051 long) had both corners
+    closed (bubble 30's spike at vertex 84, its 3-degree wedge at 83): in place closed the
+    other one, the paper's T1 crossed film 101. The zip slides B's new corner along film 103
+    until the wedge opens (measured: 59 contacts, 3 zips, the first at 0.5124 on film 137).
+    Known limit, kept here on purpose: films 137 and 210 (short films between two nearly
+    straight pairs) are still reconnected back and forth, 13 times each (safety 0.25: 14 and
+    15), against 89 before the flip-back rules; the bound 20 is that measurement with a
+    margin, not a physical law. Tolerances: the safer run reaches its end too, its LB path
+    within 0.067 sqrt(A) of this one (measured; the contacts after 0.51 differ, 5 zips against
+    3), asserted 0.1 sqrt(A).
     """
     run, probe, model = _squeezed_with_contacts([])
-    assert probe.samples > 400 and probe.problems == []
+    samples = len(run.trajectory)
+    assert probe.problems == [] and probe.samples == samples - 1  # every sample after t = 0
+    assert model.invalid_time is None and model.step_failure is None
+    assert samples == 600  # the scene's run.samples: the run reached its end
     done = [e for e in model.contact_events if not e["refused"]]
     first = done[0]
     assert (first["bubble"], first["vertex"], first["film"], first["edge"]) == (53, 132, 168, 207)
     assert first["kind"] == "in place" and first["time"] < 0.2295
-    assert model.invalid_time > 2.0 * 0.2295  # well past where it broke without contacts
-    assert model.step_failure is not None and model.step_failure["halvings"] == 6
-    # No reconnection back and forth (a physical criterion, not a cap: a side below epsilon
-    # gets the paper's T1, in place needs the other corner open by twice the distance).
+    zips = [e for e in done if e["kind"] == "zip"]
+    assert zips and zips[0]["edge"] == 137 and zips[0]["time"] > 0.51
+    # No reconnection chatter as before the flip-back rules (89 on one film; see above).
     flips = np.bincount([e["edge"] for e in done])
-    assert flips.max() <= 10
+    assert flips.max() <= 20
     safer_run, safer_probe, safer = _squeezed_with_contacts(["vertex.time_step_safety=0.25"])
-    assert safer_probe.problems == []
+    assert safer_probe.problems == [] and safer.invalid_time is None
+    assert len(safer_run.trajectory) == samples
     safer_first = next(e for e in safer.contact_events if not e["refused"])
     assert safer_first["edge"] == 207 and abs(safer_first["time"] - first["time"]) < 1e-3
-    assert abs(safer.invalid_time - model.invalid_time) < 0.01
-    rows = min(len(run.trajectory), len(safer_run.trajectory))
     size = run.length_scale
     for column in ("lb_x", "lb_y"):
-        ours = run.trajectory[column].to_numpy(float)[:rows]
-        theirs = safer_run.trajectory[column].to_numpy(float)[:rows]
-        assert np.max(np.abs(ours - theirs)) < 0.03 * size
+        ours = run.trajectory[column].to_numpy(float)
+        theirs = safer_run.trajectory[column].to_numpy(float)
+        assert np.max(np.abs(ours - theirs)) < 0.1 * size
