@@ -6,21 +6,24 @@ box), and every velocity is divided by that model's own tension-over-friction ve
 V*, *measured* in the model rather than assumed (the Potts model has no friction coefficient
 to read off, and its effective line tension is renormalised by temperature and the lattice).
 
-How V* is measured (:func:`velocity_scale`): a relaxation. The scene's foam, without LB and
-without flow, is perturbed by moving every vertex by up to ``CALIBRATION_JITTER`` sqrt(A)
-(``foam.jitter``, the same seeds in both models) and is *not* relaxed first; the excess film
-length over the unperturbed foam (vertex: ``total_film_length``; Potts:
-``boundary_energy``, proportional to the boundary length) then decays, driven by tension and
-resisted by friction. Its 1/e time tau, counted from the largest excess (the Potts lattice
+How V* is measured: a relaxation, chosen by ``compare.velocity_calibration``. "shear_wave": the
+decay rate Gamma of one bubble-scale shear wave, V* = Gamma / (k^2 sqrt(A))
+(:mod:`compare.wave_calibration`), the bubble-scale tension over friction in both models.
+"jitter" (the default, so the committed studies stay what they say; :func:`velocity_scale`): the
+scene's foam, without LB and without flow, is perturbed by moving every vertex by up to
+``CALIBRATION_JITTER`` sqrt(A) (``foam.jitter``, the same seeds in both models) and is *not*
+relaxed first; the excess film length over the unperturbed foam (vertex: ``total_film_length``;
+Potts: ``boundary_energy``, proportional to the boundary length) then decays, driven by tension
+and resisted by friction. Its 1/e time tau, counted from the largest excess (the Potts lattice
 first roughens the rasterised films for about one MCS), gives V* = sqrt(A) / tau in the model's
-units. Why this measures tension over friction: with linear friction a film displacement u
-obeys xi du/dt = gamma h d^2u/ds^2 (per unit length, up to geometry), so every relaxation mode
-decays at a rate gamma h / (xi l^2) with l its wavelength; the same foam and the same
-perturbation excite the same modes with the same weights in both models, so tau is
-c l^2 xi / (gamma h) with one geometric constant c, and the ratio of the models' V* is the
-ratio of their gamma h / (xi sqrt(A)). For the vertex model at alpha = 2/3 the relaxation is
-not exponential and tau depends on the perturbation's amplitude; it is measured the same way
-at the same amplitude and shown beside, not in the matched test.
+units. Why this measures tension over friction: with linear friction a film displacement u obeys
+xi du/dt = gamma h d^2u/ds^2 (per unit length, up to geometry), so every relaxation mode decays
+at a rate gamma h / (xi l^2) with l its wavelength; the same foam and the same perturbation
+excite the same modes with the same weights in both models, so tau is c l^2 xi / (gamma h) with
+one geometric constant c, and the ratio of the models' V* is the ratio of their gamma h / (xi
+sqrt(A)). For the vertex model at alpha = 2/3 the relaxation is not exponential and tau depends
+on the perturbation's amplitude; it is measured the same way at the same amplitude and shown
+beside, not in the matched test.
 
 Then, per model: the threshold (its 95 % interval) and the LB relative velocity at the same
 reduced velocities u = v0 / V* (factors ``compare.velocity_factors`` of the matched vertex
@@ -47,6 +50,7 @@ __all__ = [
     "MatchedStudy",
     "VelocityScale",
     "agreement",
+    "calibrated_velocity_scale",
     "calibration_scene",
     "check_matched_scene",
     "matched_study",
@@ -64,7 +68,7 @@ AGREEMENT_LEVEL = 0.05
 
 @dataclass(frozen=True)
 class VelocityScale:
-    """A model's tension-over-friction velocity V* = sqrt(A) / tau, measured by relaxation.
+    """A model's tension-over-friction velocity V*, measured by relaxation.
 
     Attributes
     ----------
@@ -78,6 +82,11 @@ class VelocityScale:
         sqrt(A) [model length].
     cpu_seconds : float
         The calibration runs' own times (wall clock in one process, as the sweep counts them).
+    method : str
+        "jitter" (this module) or "shear_wave" (:mod:`compare.wave_calibration`, where tau is
+        1 / Gamma and V* = Gamma / (k^2 sqrt(A))).
+    detail : dict
+        The method's own numbers (shear wave: Gamma, k, amplitude, m).
     """
 
     velocity: float
@@ -87,6 +96,8 @@ class VelocityScale:
     taus: tuple[float, ...]
     length_scale: float
     cpu_seconds: float
+    method: str = "jitter"
+    detail: dict[str, Any] = field(default_factory=dict)
 
     @property
     def log_sigma(self) -> float:
@@ -273,7 +284,8 @@ class MatchedStudy:
     ----------
     table : DataFrame
         One row per variant (``variant``, ``model``, ``alpha``, ``v_star``, ``v_star_stderr``,
-        ``tau``, ``v_threshold``, ``interval_low``, ``interval_high`` in model units,
+        ``calibration`` ("jitter" | "shear_wave"), ``tau``, ``v_threshold``, ``interval_low``,
+        ``interval_high`` in model units,
         ``u_threshold`` = v_th / V* with ``u_low``, ``u_high`` (95 %, V*'s error included),
         ``runs``, ``cpu_seconds``, ``note``).
     curves : DataFrame
@@ -301,6 +313,16 @@ def _variants(scene: Scene) -> dict[str, tuple[str, Scene]]:
     return variants
 
 
+def calibrated_velocity_scale(scene: Scene, model: str) -> VelocityScale:
+    """V* by the scene's ``compare.velocity_calibration``: "jitter" (:func:`velocity_scale`)
+    or "shear_wave" (:func:`compare.wave_calibration.wave_velocity_scale`)."""
+    if scene["compare.velocity_calibration"] == "shear_wave":
+        from .wave_calibration import wave_velocity_scale
+
+        return wave_velocity_scale(scene, model)
+    return velocity_scale(scene, model)
+
+
 def _row(variant: str, model: str, sized: Scene, scale: VelocityScale, th: MeasuredThreshold):
     lo, hi = th.interval if th.measured else (math.nan, math.nan)
     sigma = math.hypot(th.log_sigma, scale.log_sigma) if th.measured else math.nan
@@ -311,6 +333,7 @@ def _row(variant: str, model: str, sized: Scene, scale: VelocityScale, th: Measu
         "alpha": sized["effects.friction.exponent"] if model == "vertex" else 1.0,
         "v_star": scale.velocity,
         "v_star_stderr": scale.stderr,
+        "calibration": scale.method,
         "tau": scale.tau,
         "v_threshold": th.v_threshold,
         "interval_low": lo,
@@ -343,7 +366,7 @@ def matched_study(scene: Scene, options: SweepOptions) -> MatchedStudy:
     start = time.perf_counter()
     rows, scenes, scales = [], {}, {}
     for variant, (model, sized) in _variants(scene).items():
-        scales[variant] = velocity_scale(sized, model)
+        scales[variant] = calibrated_velocity_scale(sized, model)
         threshold = model_threshold(sized, model, options)
         rows.append(_row(variant, model, sized, scales[variant], threshold))
         scenes[variant] = (model, sized)

@@ -4,7 +4,8 @@ At each setting of a ladder of ``potts.temperature`` (physics), ``potts.neighbou
 ``potts.pixels_per_bubble`` (the lattice), on one scene:
 
 - V*, the model's tension-over-friction velocity measured by relaxation
-  (:func:`compare.matched.velocity_scale`): the temperature and the lattice renormalise the
+  (:func:`compare.matched.calibrated_velocity_scale`, as ``compare.velocity_calibration``
+  says): the temperature and the lattice renormalise the
   effective line tension and the mobility, so V* is measured at every setting, not carried over;
 - v_th with its 95 % interval (:func:`compare.experiments.model_threshold`);
 - u_th = v_th / V*, the reduced threshold, with the interval of v_th and the error of V*
@@ -41,7 +42,7 @@ from .experiments import (
     velocity_curve,
 )
 from .fitting import fit_power_law
-from .matched import VelocityScale, velocity_scale
+from .matched import VelocityScale, calibrated_velocity_scale
 from .scene import Scene, SceneError
 
 __all__ = [
@@ -347,7 +348,7 @@ def measure_setting(
     """
     notes = []
     try:
-        scale = velocity_scale(scene, "potts")
+        scale = calibrated_velocity_scale(scene, "potts")
     except RuntimeError as error:  # the excess never fell to 1/e: no V*
         scale = VelocityScale(math.nan, math.nan, math.nan, math.nan, (), math.nan, 0.0)
         notes.append(f"no V*: {error}")
@@ -405,7 +406,7 @@ def prefactor_study(
     measured: dict[str, dict[str, Any]] = {}
     base, base_seconds = math.nan, 0.0
     if scene["compare.first_bracket"] == "scene":
-        own = velocity_scale(scene, "potts")  # a few CPU seconds
+        own = calibrated_velocity_scale(scene, "potts")  # jitter: a few CPU seconds
         base, base_seconds = own.velocity, own.cpu_seconds
     ladders = []
     for knob, settings in knobs:

@@ -23,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 REQUIRED_TRAJECTORY = (
@@ -68,6 +69,9 @@ class ModelRun:
         ``draw(ax)`` draws the final state on a matplotlib Axes, LB highlighted.
     state : object
         The model's final state (for further runs or checkpoints).
+    centroids : ndarray, shape (n_samples, n_bubbles, 2), or None
+        Every bubble's unwrapped centroid ``(x, y)`` at every trajectory row [model length],
+        bubbles in the network's order; only with ``run.record_centroids`` (else None).
     """
 
     model: str
@@ -82,6 +86,7 @@ class ModelRun:
     summary_extra: dict[str, Any] = field(default_factory=dict)
     draw: Callable[[Any], None] | None = None
     state: Any = None
+    centroids: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         missing = [c for c in REQUIRED_TRAJECTORY if c not in self.trajectory.columns]

@@ -44,10 +44,17 @@ class Sampler:
     mesh : Mesh
     n_samples : int
         Rows to hold.
+    keep_centroids : bool
+        Also keep every bubble's unwrapped centroid at every row (:meth:`centroid_history`;
+        memory n_samples x F x 2). Off, nothing is kept and nothing costs.
     """
 
-    def __init__(self, mesh: Mesh, n_samples: int) -> None:
+    def __init__(self, mesh: Mesh, n_samples: int, keep_centroids: bool = False) -> None:
         self.rows = {name: np.full(n_samples, np.nan) for name in COLUMNS}
+        # (n_samples, F, 2) or None; None again if a T2 or a neck split changes F mid-run.
+        self.centroid_rows = (
+            np.full((n_samples, mesh.n_bubbles, 2), np.nan) if keep_centroids else None
+        )
         self.count = 0
         self.unwrapped = np.zeros((mesh.n_bubbles, 2))
         self.last_raw = np.zeros((mesh.n_bubbles, 2))
@@ -61,6 +68,7 @@ class Sampler:
     def drop_bubbles(self, keep: np.ndarray) -> None:
         """Forget the bubbles a T2 removed; ``keep`` (F_old,) bool, the order of the rest kept."""
         self.unwrapped = self.unwrapped[keep]
+        self.centroid_rows = None  # one bubble order no longer holds over the run
         self.last_raw = self.last_raw[keep]
         self.raw = self.raw[keep]
         self.small = self.small[keep]
@@ -76,6 +84,7 @@ class Sampler:
         offset = centre - self.last_raw[parent]
         offset -= mesh.box * np.rint(offset / mesh.box)
         self.unwrapped = np.vstack([self.unwrapped, self.unwrapped[parent] + offset])
+        self.centroid_rows = None  # one bubble order no longer holds over the run
         self.last_raw = np.vstack([self.last_raw, centre])
         self.raw = np.vstack([self.raw, centre])
         self.small = np.append(self.small, True)
@@ -137,8 +146,16 @@ class Sampler:
         row["total_film_length"][k] = work.edge_lengths.sum()
         row["max_vertex_speed"][k] = np.sqrt((work.velocity**2).sum(axis=1).max())
         row["dt"][k] = dt
+        if getattr(self, "centroid_rows", None) is not None:
+            self.centroid_rows[k] = current
         self.last_time = time
         self.count += 1
+
+    def centroid_history(self) -> np.ndarray | None:
+        """Unwrapped centroids at the recorded rows, shape (count, F, 2) [length], or None
+        (not kept, or the bubble count changed during the run)."""
+        rows = getattr(self, "centroid_rows", None)
+        return None if rows is None else rows[: self.count].copy()
 
     def table(self) -> dict[str, np.ndarray]:
         """The recorded rows, one array per column."""

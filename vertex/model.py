@@ -99,6 +99,9 @@ class VertexResult:
         ``time, reason ("t1" | "large_bubble"), x`` each time L was re-walked.
     notes : list of str
     state : VertexState
+    centroids : ndarray, shape (n_samples, F, 2), or None
+        Every bubble's unwrapped centroid at every sample, with ``run(record_centroids=True)``
+        and no change of the bubble count during the run; else None.
     """
 
     samples: dict[str, np.ndarray]
@@ -106,6 +109,7 @@ class VertexResult:
     line_events: list[dict[str, Any]]
     notes: list[str]
     state: VertexState
+    centroids: np.ndarray | None = None
 
     @property
     def steps(self) -> int:
@@ -425,6 +429,7 @@ class VertexModel:
         n_samples: int,
         progress: Callable[[float, float], None] | None = None,
         stop: Callable[[float, Callable[[], VertexResult]], bool] | None = None,
+        record_centroids: bool = False,
     ) -> VertexResult:
         """Advance by ``duration`` [reduced time], sampling ``n_samples`` rows (both ends included).
 
@@ -440,6 +445,8 @@ class VertexModel:
             ``stop(time, partial) -> bool`` after each sample (``partial()`` builds the result
             so far): True ends the run there, at ``stopped_at`` [reduced time]. The caller's
             rule decides (compare's settled-verdict rule); the model only obeys.
+        record_centroids : bool
+            Keep every bubble's unwrapped centroid at every sample (``VertexResult.centroids``).
         """
         if not duration > 0:
             raise ValueError(f"duration = {duration!r} is not allowed: must be > 0")
@@ -455,7 +462,7 @@ class VertexModel:
         if plan is None:
             start = state.time
             times = start + duration * np.arange(n_samples) / (n_samples - 1)
-            sampler = Sampler(self.mesh, n_samples)
+            sampler = Sampler(self.mesh, n_samples, keep_centroids=record_centroids)
             self._sample(sampler, 0.0)
             plan = {"duration": duration, "n_samples": n_samples, "start": start, "restored": False}
             plan.update(times=times, sampler=sampler, next_sample=1)
@@ -502,7 +509,12 @@ class VertexModel:
 
     def _result(self, sampler: Sampler, notes: list[str]) -> VertexResult:
         return VertexResult(
-            sampler.table(), list(self.t1_events), list(self.line_events), notes, self.state
+            sampler.table(),
+            list(self.t1_events),
+            list(self.line_events),
+            notes,
+            self.state,
+            sampler.centroid_history(),
         )
 
     def _t2(self, sampler: Sampler) -> None:

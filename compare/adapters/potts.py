@@ -241,7 +241,12 @@ def run_potts(
     duration = max(1, round(scene["run.duration"]))
     sample_every = max(1, round(duration / scene["run.samples"]))
 
+    record = scene["run.record_centroids"]
+
     def report(sample: dict[str, Any]) -> None:
+        if record:
+            # Unwrapped centroids [pixel] at this sample: the model's own running sums.
+            sample = {**sample, "centroids": model.state.centroids()}
         samples.append(sample)
         if progress is not None:
             progress(sample["time"] - start_time, duration)
@@ -251,6 +256,8 @@ def run_potts(
 
     start_time = model.state.time
     samples = [model.sample()]
+    if record:
+        samples[0]["centroids"] = model.state.centroids()
     resumed = checkpoints.restore(model) if checkpoints is not None else None
     if resumed:
         start_time, samples = resumed["start_time"], list(resumed["samples"])
@@ -306,6 +313,7 @@ def run_potts(
                 ax, state.labels, large_bubble, model.wall_label, model.medium_label
             ),
             state=None if partial else model.checkpoint(),
+            centroids=np.stack([s["centroids"] for s in samples]) if record else None,
         )
 
     rule = None

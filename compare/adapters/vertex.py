@@ -277,6 +277,7 @@ def run_vertex(
             summary_extra=extra,
             draw=lambda ax: draw_mesh(ax, final, units.length, reference_pressure),
             state=state,
+            centroids=None if result.centroids is None else result.centroids * units.length,
         )
 
     rule = _settle_rule(scene, units)
@@ -290,7 +291,12 @@ def run_vertex(
             return bool(settled_by[0])
 
     settled_by = [""]
-    result = model.run(duration, scene["run.samples"], report_progress, stop)
+    record = scene["run.record_centroids"]
+    result = model.run(duration, scene["run.samples"], report_progress, stop, record)
+    if record and result.centroids is None:
+        notes.append(
+            "run.record_centroids: no centroids kept, the bubble count changed during the run"
+        )
     if model.stopped_at is not None:
         when = model.stopped_at * units.time
         extra["stopped_early_at"] = when

@@ -8,6 +8,7 @@ from .hexagonal import hexagonal
 from .jitter import jitter_vertices
 from .large_bubble import inflate_large_bubble, merge_large_bubble
 from .network import FoamNetwork
+from .shear_wave import shear_wave
 from .voronoi import voronoi
 
 if TYPE_CHECKING:
@@ -21,7 +22,9 @@ def build_foam(scene: Scene) -> FoamNetwork:
 
     Reads ``foam.kind`` ("hexagonal" | "voronoi"), ``foam.nx``, ``foam.ny``, ``foam.seed``,
     ``foam.polydispersity``, ``foam.lloyd_iterations`` (voronoi only), ``foam.jitter`` (a
-    random displacement of every vertex, :func:`compare.foam.jitter.jitter_vertices`) and, when
+    random displacement of every vertex, :func:`compare.foam.jitter.jitter_vertices`),
+    ``foam.shear_wave`` and ``foam.shear_wave_periods`` (a shear wave of the vertices after the
+    jitter, :func:`compare.foam.shear_wave.shear_wave`) and, when
     the scene has a ``[large_bubble]`` section, ``large_bubble.area_ratio``,
     ``large_bubble.method`` ("inflate" | "merge") and ``large_bubble.position``.
 
@@ -46,6 +49,7 @@ def build_foam(scene: Scene) -> FoamNetwork:
     else:
         raise ValueError(f"foam.kind = {kind!r} is not allowed: expected 'hexagonal' or 'voronoi'")
     net = jitter_vertices(net, scene["foam.jitter"], seed)
+    net = shear_wave(net, scene["foam.shear_wave"], scene["foam.shear_wave_periods"])
     if scene.has("large_bubble"):
         method = scene["large_bubble.method"]
         ratio = scene["large_bubble.area_ratio"]

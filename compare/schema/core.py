@@ -41,6 +41,24 @@ FOAM = {
         "of foams for the deterministic vertex model",
         role="statistics",
     ),
+    "shear_wave": Key(
+        "float",
+        0.0,
+        low=0.0,
+        high=0.3,
+        units="sqrt(bubble_area)",
+        doc="amplitude a of a shear wave u_x = a sin(2 pi m y / Ly) of every vertex after the "
+        "jitter (compare.foam.shear_wave): the bubble-scale mode whose decay measures V* in "
+        "foam study matched (compare.velocity_calibration = 'shear_wave'); 0 = none",
+        role="physics",
+    ),
+    "shear_wave_periods": Key(
+        "int",
+        1,
+        low=1,
+        doc="m: whole periods of foam.shear_wave across the box height (wavenumber 2 pi m / Ly)",
+        role="physics",
+    ),
     "bubble_area": Key(
         "float",
         1.0e-5,
@@ -267,6 +285,13 @@ RUN = {
         "int", 400, low=10, high=1_000_000, doc="trajectory rows over the run", role="statistics"
     ),
     "relax": Key("bool", True, doc="relax to equilibrium before the flow starts", role="accuracy"),
+    "record_centroids": Key(
+        "bool",
+        False,
+        doc="keep every bubble's unwrapped centroid at every sample (ModelRun.centroids; the V* "
+        "calibration of foam study matched); off the hot path, memory samples x bubbles x 2",
+        role="output",
+    ),
     "stop_when_settled": Key(
         "str",
         "off",
@@ -364,6 +389,16 @@ COMPARE = {
             "vertex foam the seed does not change is run once per v0"
         ),
         role="statistics",
+    ),
+    "velocity_calibration": Key(
+        "str",
+        "jitter",
+        choices=("jitter", "shear_wave"),
+        doc="how foam study matched measures each model's V*: 'jitter' = sqrt(A) / tau of the "
+        "excess film length after foam.jitter = 0.2 (a lattice-scale relaxation in Potts); "
+        "'shear_wave' = Gamma / (k^2 sqrt(A)) of a shear wave's decay, m = 1 (bubble scale; "
+        "compare.wave_calibration)",
+        role="output",
     ),
     "velocity_factors": Key(
         "list",
