@@ -54,15 +54,16 @@ __all__ = [
 
 WAVE_AMPLITUDE = 0.2  # sqrt(A): 1.6 pixels at 64 pixels per bubble; strain a k = 0.17
 WAVE_PERIODS = 1
-WAVE_SEEDS = {"vertex": 1, "potts": 4}  # the vertex honeycomb without jitter is one foam
+WAVE_SEEDS = {"vertex": 1, "potts": 32}  # vertex: the honeycomb without jitter is one foam
 WAVE_SAMPLES = {"vertex": 80, "potts": 120}
 # The fit window in units of the mode's own time 1/Gamma: after the bubble-internal transient
 # (vertex: the local rate settles within 0.3 / Gamma) and before the amplitude nears the noise.
 FIT_START, FIT_END = 0.5, 2.0
 # c of the vertex honeycomb (above), used only to size the first vertex run.
 VERTEX_GEOMETRIC_FACTOR = 0.365
-# Potts: Gamma ~ 1 / (17 MCS x pixels per bubble) at m = 1 on the quick foam; sizes the first run.
-POTTS_MCS_PER_PIXEL = 17.0
+# Potts: 1 / Gamma ~ 9.5 MCS x (pixels per bubble) / (k sqrt(A))^2 at 25 pixels per bubble on the
+# quick foam (less at higher resolution); sizes the first run only.
+POTTS_MCS_PER_PIXEL = 9.5
 
 
 def wave_scene(
@@ -89,14 +90,15 @@ def wave_scene(
 
 
 def wave_amplitude(
-    centroids: np.ndarray, reference: np.ndarray, box_height: float, periods: int
+    centroids: np.ndarray, reference: np.ndarray, box: Any, periods: int
 ) -> np.ndarray:
     """The wave's amplitude in the bubble centroids at every sample.
 
     ``A(t) = sum_b dx_b(t) s_b / sum_b s_b^2`` with ``dx_b = x_b(t) - x_b^ref`` and
     ``s_b = sin(k y_b^ref)``: the least-squares amplitude of the wave's shape in the
     displacements (a uniform drift of the foam does not project on it when the bubbles fill
-    whole periods).
+    whole periods). A centroid that starts at another periodic image than its reference (a
+    bubble across the box's seam) is brought back by whole box widths, once for the whole run.
 
     Parameters
     ----------
@@ -104,8 +106,8 @@ def wave_amplitude(
         Unwrapped centroids of the perturbed run [model length].
     reference : ndarray, shape (n_bubbles, 2)
         The unperturbed foam's centroids [model length].
-    box_height : float
-        Ly [model length].
+    box : array, shape (2,)
+        (Lx, Ly) [model length].
     periods : int
         m.
 
@@ -113,12 +115,15 @@ def wave_amplitude(
     -------
     ndarray, shape (n_samples,)
         A [model length]; a bubble centroid of a wave of amplitude a starts slightly below a
-        (0.955 a in the quick honeycomb: sin averaged over the bubble's height).
+        (0.955 a in the quick honeycomb: sin averaged over the bubble's area).
     """
     centroids = np.asarray(centroids, dtype=float)
     reference = np.asarray(reference, dtype=float)
-    shape = wave_shape(reference[:, 1], box_height, periods)
-    return (centroids[:, :, 0] - reference[None, :, 0]) @ shape / float(shape @ shape)
+    width, height = (float(v) for v in box)
+    shape = wave_shape(reference[:, 1], height, periods)
+    dx = centroids[:, :, 0] - reference[None, :, 0]
+    dx -= width * np.rint(dx[0] / width)[None, :]
+    return dx @ shape / float(shape @ shape)
 
 
 def decay_rate(time_axis: Any, amplitude: Any) -> tuple[float, float, int]:
@@ -168,6 +173,18 @@ def decay_rate(time_axis: Any, amplitude: Any) -> tuple[float, float, int]:
     return gamma, stderr, points
 
 
+def _one_over_e_rate(time_axis: Any, amplitude: Any) -> tuple[float, float, int]:
+    """1 / (the 1/e time of A from its largest value) [1 / model time], NaN error, 0 points.
+
+    For non-linear friction (vertex, alpha != 1), where the decay is not exponential and no
+    single rate exists: the rate then depends on the amplitude, as the jitter calibration's does.
+    """
+    from .matched import relaxation_time
+
+    tau = relaxation_time(time_axis, amplitude)
+    return (1.0 / tau if tau > 0 else math.nan), math.nan, 0
+
+
 def _first_duration(scene: Scene, model: str, wavenumber_sqrt_a: float) -> float:
     """A run of about 2.5 / Gamma, in the model's time [s or MCS]; k in 1 / sqrt(A)."""
     if model == "potts":
@@ -179,11 +196,12 @@ def _first_duration(scene: Scene, model: str, wavenumber_sqrt_a: float) -> float
     return 2.5 * xi / (VERTEX_GEOMETRIC_FACTOR * tension * k**2)
 
 
-def _box_height(run: Any, model: str, box: np.ndarray) -> float:
-    """Ly in the model's length: the lattice's rows (Potts rounds the box), else box x sqrt(A)."""
+def _model_box(run: Any, model: str, box: np.ndarray) -> tuple[float, float]:
+    """(Lx, Ly) in the model's length: the lattice (Potts rounds the box), else box x sqrt(A)."""
     if model == "potts":
-        return float(run.summary_extra["lattice_shape"][0])
-    return float(box[1]) * run.length_scale
+        rows, cols = run.summary_extra["lattice_shape"]
+        return float(cols), float(rows)
+    return float(box[0]) * run.length_scale, float(box[1]) * run.length_scale
 
 
 def wave_velocity_scale(
@@ -195,15 +213,18 @@ def wave_velocity_scale(
 ):
     """Measure V* = Gamma / (k^2 sqrt(A)) of ``model`` on ``scene``'s honeycomb.
 
-    Each seed runs the wave (the run doubled in length, up to three times, until the fit
-    window fits in it) and the unperturbed foam for one sample interval (its centroids at t = 0
-    are the reference). Runs are in this process, not cached.
+    Each seed runs the wave and the unperturbed foam for one sample interval (its centroids at
+    t = 0 are the reference); Gamma is fitted to the amplitude averaged over the seeds (a
+    single Potts seed's curve is noisy enough to move its own fit window), with a jackknife
+    error over the seeds (one seed: the fit's error). All seeds are run again twice as long, up
+    to three times, until the fit window fits in the run. Runs are in this process, not cached.
 
     Returns
     -------
     compare.matched.VelocityScale
-        ``tau`` = 1 / Gamma (mean over seeds of 1 / Gamma_seed), ``method`` "shear_wave",
-        ``detail`` with Gamma, k, the amplitude, m and the T1s during the runs.
+        ``tau`` = 1 / Gamma, ``taus`` each seed's own fit (NaN where its curve alone gives
+        none), ``method`` "shear_wave", ``detail`` with Gamma, k [1 / model length], the
+        amplitude, m, the seeds, the run length and the T1s during the runs.
 
     Raises
     ------
@@ -227,11 +248,13 @@ def wave_velocity_scale(
     seeds = WAVE_SEEDS[model] if seeds is None else seeds
     box = build_foam(wave_scene(scene, model, scene["foam.seed"], 0.0, periods, 1.0)).box
     k_sqrt_a = 2.0 * math.pi * periods / float(box[1])
-    rates, rate_errors, taus, t1s, seconds, length_scale = [], [], [], 0, 0.0, math.nan
-    for j in range(seeds):
-        seed = scene["foam.seed"] + j
-        duration = _first_duration(scene, model, k_sqrt_a)
-        for _ in range(4):
+    duration, seconds = _first_duration(scene, model, k_sqrt_a), 0.0
+    linear = model == "potts" or abs(scene["effects.friction.exponent"] - 1.0) < 1e-12
+    rate = decay_rate if linear else _one_over_e_rate
+    for _ in range(4 if linear else 8):
+        curves, t1s = [], 0
+        for j in range(seeds):
+            seed = scene["foam.seed"] + j
             start = time.perf_counter()
             wave = api.run(wave_scene(scene, model, seed, amplitude, periods, duration), model)
             still = api.run(
@@ -240,43 +263,50 @@ def wave_velocity_scale(
             )
             seconds += time.perf_counter() - start
             run = wave.model_run
-            length_scale = run.length_scale
-            height = _box_height(run, model, box)
-            amp = wave_amplitude(run.centroids, still.model_run.centroids[0], height, periods)
-            times = wave.trajectory["time"].to_numpy(float)
-            gamma, gamma_err, _ = decay_rate(times - times[0], amp)
-            if math.isfinite(gamma):
-                break
-            duration *= 2.0
-        if not math.isfinite(gamma):
-            raise RuntimeError(
-                f"{model}: the shear wave of seed {seed} did not decay past {FIT_END:g} / Gamma "
-                f"in {duration:g} model time units; no velocity scale"
+            sides = _model_box(run, model, box)
+            curves.append(
+                wave_amplitude(run.centroids, still.model_run.centroids[0], sides, periods)
             )
-        t1s += int(wave.trajectory["t1_total"].iloc[-1])
-        rates.append(gamma)
-        rate_errors.append(gamma_err)
-        taus.append(1.0 / gamma)
+            t1s += int(wave.trajectory["t1_total"].iloc[-1])
+        times = wave.trajectory["time"].to_numpy(float)
+        times = times - times[0]
+        curves_array = np.array(curves)
+        gamma, gamma_err, points = rate(times, curves_array.mean(axis=0))
+        if math.isfinite(gamma):
+            break
+        duration *= 2.0
+    if not math.isfinite(gamma):
+        raise RuntimeError(
+            f"{model}: the shear wave's mean amplitude over {seeds} seeds did not decay past "
+            f"{FIT_END:g} / Gamma in {duration:g} model time units; no velocity scale"
+        )
+    if seeds > 1:
+        # Jackknife over the seeds: the thermal noise of each seed's curve is the error.
+        leave_out = np.array(
+            [rate(times, np.delete(curves_array, j, axis=0).mean(axis=0))[0] for j in range(seeds)]
+        )
+        gamma_err = float(np.sqrt((seeds - 1) / seeds * np.nansum((leave_out - gamma) ** 2)))
+    length_scale = run.length_scale
     k = k_sqrt_a / length_scale
-    mean_tau = float(np.mean(taus))
-    if len(taus) > 1:
-        tau_err = float(np.std(taus, ddof=1) / math.sqrt(len(taus)))
-    else:  # one deterministic foam: the fit's own error
-        tau_err = mean_tau * rate_errors[0] / rates[0]
-    velocity = 1.0 / (mean_tau * k**2 * length_scale)
+    mean_tau = 1.0 / gamma
+    tau_err = mean_tau * gamma_err / gamma
+    per_seed = tuple(1.0 / rate(times, c)[0] for c in curves_array)
+    velocity = gamma / (k**2 * length_scale)
     return VelocityScale(
         velocity=velocity,
         stderr=velocity * tau_err / mean_tau,
         tau=mean_tau,
         tau_stderr=tau_err,
-        taus=tuple(taus),
+        taus=per_seed,
         length_scale=float(length_scale),
         cpu_seconds=seconds,
         method="shear_wave",
         detail={
-            "gamma": 1.0 / mean_tau,
-            "gammas": rates,
-            "gamma_fit_stderr": rate_errors,
+            "gamma": gamma,
+            "gamma_stderr": gamma_err,
+            "fit_points": points,
+            "rate": "exponential fit" if linear else "1 / (1/e time): friction not linear",
+            "duration": duration,
             "wavenumber": k,
             "amplitude_sqrt_a": amplitude,
             "periods": periods,
