@@ -1,12 +1,16 @@
 """A transverse shear wave of the vertices: the one bubble-scale mode the V* calibration watches.
 
 Every vertex is moved along the flow by ``u_x(y) = a sin(2 pi m y / Ly)`` (``a`` the amplitude
-in sqrt(A), ``m`` whole periods across the box height Ly, so the wave is periodic). The map
-``x -> x + u_x(y)`` has unit Jacobian, so bubble areas change only at second order (the films
-are straight chords of the sheared curve): the wave loads the films' tension, not the gas or the
-area term, and it relaxes at a rate set by tension over friction alone
-(:func:`compare.matched.velocity_scale`). A bubble's centroid follows the wave with the same
-shape evaluated at its centre (:func:`wave_shape`), which is how the mode is projected out.
+in sqrt(A), ``m`` whole periods across the box height Ly, so the wave is periodic). The map ``x
+-> x + u_x(y)`` has unit Jacobian, so it keeps the area of any curved region; a polygon's films
+stay straight chords of the sheared curve, so its area changes by the chords' sag, ``a f'' l^3 /
+12`` per film of height l: first order in a but of order ``a k^2 l^3`` (0.02 a for the quick
+foam jittered by 0.15 at m = 1), and zero in a honeycomb, whose sags cancel by its mirror
+symmetry (tests/compare/test_wave_calibration.py). The wave therefore loads the films' tension,
+not the gas or the area term, and it relaxes at a rate set by tension over friction alone
+(:func:`compare.wave_calibration.wave_velocity_scale`). A bubble's centroid follows the wave
+with the same shape evaluated at its centre (:func:`wave_shape`), which is how the mode is
+projected out.
 """
 
 from __future__ import annotations
