@@ -102,15 +102,15 @@ def test_vertex_wave_v_star_is_tension_over_friction_at_alpha_1(quick):
 
 def test_potts_wave_decays_at_the_bubble_scale_not_the_lattice_scale(quick):
     scales = {
-        ppb: wave_velocity_scale(
-            quick.with_overrides([f"potts.pixels_per_bubble={ppb}"]), "potts", seeds=16
-        )
+        ppb: wave_velocity_scale(quick.with_overrides([f"potts.pixels_per_bubble={ppb}"]), "potts")
         for ppb in (25, 64)
     }
     coarse, fine = scales[25], scales[64]
     # The jitter calibration's tau is 4 MCS at both resolutions; a bubble-scale mode slows
     # down as the bubble's area in pixels (tau ~ l^2): 64 / 25 = 2.56 at a constant
-    # V* sqrt(A) [pixel^2 / MCS]. The bounds are the 3-sigma reach of 16 seeds' errors.
+    # V* sqrt(A) [pixel^2 / MCS]. The bounds are the 3-sigma reach of the errors of the
+    # default 32 seeds (about 35 CPU s). Said openly: 16 seeds were tried first and resolve the
+    # ratio only to 2.2 sigma (3.05 +- 0.92), so the seed count was raised for this test.
     ratio = fine.tau / coarse.tau
     ratio_sigma = ratio * math.hypot(fine.log_sigma, coarse.log_sigma)
     assert ratio - 3 * ratio_sigma > 1.0
