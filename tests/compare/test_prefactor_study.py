@@ -133,7 +133,7 @@ def _fakes(monkeypatch, v_star, u_th, c=0.25, frozen_below=0.0, liquid_above=mat
             }
         )
 
-    monkeypatch.setattr(prefactor_study, "velocity_scale", fake_scale)
+    monkeypatch.setattr(prefactor_study, "calibrated_velocity_scale", fake_scale)
     monkeypatch.setattr(experiments, "classify_each", fake_classify)
     monkeypatch.setattr(prefactor_study, "velocity_curve", fake_curve)
 
