@@ -10,8 +10,9 @@ fit_size_exponent`). The rows join honestly only when they measure the same thin
   study's, and its base scene is this one in every key but those the study sets per size (the
   box ``foam.nx``/``foam.ny``, ``large_bubble.area_ratio`` and the scaled
   ``effects.pressure.reference_pressure``); a key added to the schema since the study was
-  written (``LATER_KEYS``: the relaxation's staged growth) joins when its value leaves every
-  written row measured as before (an LB grown in one stage);
+  written (``LATER_KEYS``: the relaxation's staged growth, the shear wave, the centroid
+  record, the V* calibration) joins when its value leaves every written row measured as before
+  (an LB grown in one stage, no wave, no record);
 - every written row has the box, P0 and D/d this study gives its LB size (so the scaling of the
   box and of P0 was the same, and so was the definition of D).
 
@@ -93,9 +94,28 @@ def _not_staged(
     return True
 
 
+def _no_shear_wave(row: dict[str, Any], scene: Scene, model: str, k: float, sp: bool) -> bool:
+    """foam.shear_wave = 0 leaves the built foam as it was (its periods then unused)."""
+    return scene["foam.shear_wave"] == 0.0
+
+
+def _no_centroids(row: dict[str, Any], scene: Scene, model: str, k: float, sp: bool) -> bool:
+    """run.record_centroids off: the runs as they were (an output the size study never reads)."""
+    return not scene["run.record_centroids"]
+
+
+def _not_read(row: dict[str, Any], scene: Scene, model: str, k: float, sp: bool) -> bool:
+    """A key the size study never reads (compare.velocity_calibration: foam study matched)."""
+    return True
+
+
 LATER_KEYS = {
     "vertex.relax_stage_from": _not_staged,
     "vertex.relax_stage_factor": _not_staged,
+    "foam.shear_wave": _no_shear_wave,
+    "foam.shear_wave_periods": _no_shear_wave,
+    "run.record_centroids": _no_centroids,
+    "compare.velocity_calibration": _not_read,
 }
 # The columns a written row must have to join a fit and to be checked.
 NEEDED_COLUMNS = (
@@ -196,8 +216,9 @@ def _check(
             f"--extend {folder}: size_scan.csv has no {', '.join(absent)} column(s); a size "
             "study's rows are needed"
         )
-    tests = {LATER_KEYS[key]: key for key in later}  # the staging's two keys: one test
+    tests = {LATER_KEYS[key]: key for key in later}  # two keys of one test: tested once
     for test, key in tests.items():
+        why = (test.__doc__ or "").splitlines()[0].rstrip(".")
         for row in written.table.to_dict(orient="records"):
             if not test(row, scene, model, k, scale_pressure):
                 raise _refuse(
@@ -206,7 +227,7 @@ def _check(
                     _ABSENT,
                     ours[key],
                     f"written before the key existed, and its LB of {row['area_ratio']:g} "
-                    "areas would be relaxed otherwise now",
+                    f"areas would be measured otherwise now ({why})",
                 )
     for row in written.table.to_dict(orient="records"):
         ratio = float(row["area_ratio"])

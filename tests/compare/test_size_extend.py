@@ -158,13 +158,41 @@ def test_a_written_study_of_another_scene_is_refused_by_name(
         )
 
 
+LATER = {
+    "vertex": ("relax_stage_from", "relax_stage_factor"),
+    "foam": ("shear_wave", "shear_wave_periods"),
+    "run": ("record_centroids",),
+    "compare": ("velocity_calibration",),
+}
+
+
 def _without_staging_keys(folder):
-    """The written study as the code before vertex.relax_stage_* wrote it (no such keys)."""
+    """The written study as the code before these keys wrote it (none of them)."""
     path = folder / "size_scan.json"
     record = json.loads(path.read_text())
-    for key in ("relax_stage_from", "relax_stage_factor"):
-        del record["scene"]["vertex"][key]
+    for section, keys in LATER.items():
+        for key in keys:
+            del record["scene"][section][key]
     path.write_text(json.dumps(record))
+
+
+@pytest.mark.parametrize(
+    ("override", "named"),
+    [
+        ("foam.shear_wave=0.05", "foam.shear_wave"),
+        ("run.record_centroids=true", "run.record_centroids"),
+    ],
+)
+def test_a_later_key_that_changes_the_runs_refuses_the_older_study(
+    fake_model, tmp_path, override, named
+):
+    """Without the keys in its scene, a written study joins at their defaults (the test above)
+    and is refused, by key, when this study sets a shear wave or records centroids."""
+    _written(tmp_path / "a", ALL[:2])
+    _without_staging_keys(tmp_path / "a")
+    scene = load_scene("quick", [*OVERRIDES, override])
+    with pytest.raises(SceneError, match=f"scene key {named}.*written before the key existed"):
+        extended_size_study(scene, "vertex", [18.0], SweepOptions(workers=1), [tmp_path / "a"], K)
 
 
 @pytest.mark.parametrize(
@@ -187,7 +215,9 @@ def test_a_study_written_before_the_staging_keys_joins_when_none_of_its_lbs_is_s
         joined = extended_size_study(scene, model, [18.0], options, [tmp_path / "a"], K)
         assert joined.table["area_ratio"].tolist() == [4.0, 9.0, 18.0]
     else:
-        with pytest.raises(SceneError, match="relax_stage_.* LB of 9 areas would be relaxed"):
+        with pytest.raises(
+            SceneError, match="relax_stage_.* LB of 9 areas would be measured otherwise"
+        ):
             extended_size_study(scene, model, [18.0], options, [tmp_path / "a"], K)
 
 
