@@ -65,9 +65,14 @@ from .topology_kernels import face_walk_kernel
 
 __all__ = ["ContactRecord", "ContactWatch", "contact_pairs", "resolve_contact"]
 
-# In place first (no vertex moves), then the zip (one vertex moves along the closed wedge),
-# then the T1 (two vertices move by half of e1).
-ORDER = ("in place", "zip", "T1")
+# At v first (a, the zip point, moved to v: where the zip of e1 onto e2 ends), then in place
+# (no vertex moves), then the zip (one vertex moves along the closed wedge), then the T1 (two
+# vertices move by half of e1).
+ORDER = ("at v", "in place", "zip", "T1")
+# A reconnection back (the film would again separate the pair it separated before the last
+# contact on it): in place first. Measured, not derived: with "at v" first there too the
+# squeezed-triangle case stops at 0.681 reduced at time-step safety 0.25 (films 161 and 200).
+BACK_ORDER = ("in place", "zip", "T1")
 # The other corner of a film reconnected in place is open by this x distance, and the zip
 # stops where B's wedge is open by this x distance.
 REOPEN = 2.0
@@ -195,7 +200,8 @@ class ContactRecord:
     refused : bool
     reason : str
     kind : str
-        ``"in place"`` (no vertex moved), ``"zip"`` (in place, then B's new corner slid along
+        ``"at v"`` (Q at v, P epsilon' along e2', :func:`_in_place`), ``"in place"`` (no vertex
+        moved), ``"zip"`` (in place, then B's new corner slid along
         e2 until B's wedge opens, :func:`_zip`), ``"T1"`` (a short e1: the paper's T1) or
         ``"split"``
         (a neck pinched shut, :mod:`vertex.neck`); ``""`` when refused before any was tried.
@@ -205,6 +211,11 @@ class ContactRecord:
         A refusal that holds until the topology changes (sides, a neck, bubbles or films not
         distinct); False for one that depends on the positions (a short film, a network the
         reconnection would break), which is tried again at the next scan.
+    pair : tuple of int
+        (B, D), the bubbles e1 separated before the reconnection; () when refused early.
+    back : bool
+        The reconnection gave e1 back the pair it separated before the last contact on it
+        (``previous`` of :func:`resolve_contact`).
     """
 
     bubble: int
@@ -218,6 +229,8 @@ class ContactRecord:
     kind: str = ""
     lasting: bool = False
     new_bubble: int = -1
+    pair: tuple[int, ...] = ()
+    back: bool = False
 
 
 def _cross(x: np.ndarray, y: np.ndarray) -> float:
@@ -287,6 +300,7 @@ def resolve_contact(
     new_length: float = 0.0,
     contact_distance: float | None = None,
     neck: str = "refuse",
+    previous: dict[int, tuple[int, int]] | None = None,
 ) -> ContactRecord:
     """Reconnect bubble B's closed corner (module docstring), or refuse and leave ``mesh``.
 
@@ -298,7 +312,9 @@ def resolve_contact(
     scan's, default ``distance``) is how close a corner the reconnection would close must be to
     refuse it. ``neck``: ``"refuse"`` or ``"split"`` (a neck with no corner that can be
     reconnected splits its bubble, :func:`vertex.neck.split_neck`; the mesh's arrays are then
-    replaced by larger ones).
+    replaced by larger ones). ``previous``: film -> the pair of bubbles it separated before the
+    last contact on it (the caller's memory); a reconnection that would give a film that pair
+    back is tried in ``BACK_ORDER``.
     """
     if contact_distance is None:
         contact_distance = distance
@@ -318,7 +334,7 @@ def resolve_contact(
         if corner is not None:
             # A neck closes because a corner between them has folded: reconnect that corner.
             inner = resolve_contact(
-                mesh, *corner, short_length, new_length, contact_distance, "refuse"
+                mesh, *corner, short_length, new_length, contact_distance, "refuse", previous
             )
             inner.reason = f"neck of vertex {vertex} and film {side_half >> 1}: " + inner.reason
             if not inner.refused or neck != "split":
@@ -356,11 +372,23 @@ def resolve_contact(
     # sub-epsilon length and the corner at its other end would close as the first opened:
     # film 207 of the squeezed-triangle case was reconnected back and forth 89 times at
     # 0.19 epsilon, the gap 0.0046 closing alternately at each end.
-    order = ("T1", "zip") if length < short_length else ORDER
+    record.pair = bubbles[:2]
+    record.back = previous is not None and set(previous.get(h >> 1, ())) == set(bubbles[2:])
+    order = BACK_ORDER if record.back else ORDER
+    order = ("T1", "zip") if length < short_length else order
     for kind in order:
-        if kind in ("in place", "zip"):
+        if kind in ("at v", "in place", "zip"):
             zip_length = None if kind == "in place" else max(new_length, REOPEN * contact_distance)
-            work = _in_place(mesh, h, vertex, contact_distance, zip_length, bubble, side_half >> 1)
+            work = _in_place(
+                mesh,
+                h,
+                vertex,
+                contact_distance,
+                zip_length,
+                bubble,
+                side_half >> 1,
+                at_v=max(new_length, REOPEN * contact_distance) if kind == "at v" else None,
+            )
             if work is None:
                 reasons.append(f"{kind}: it breaks the network or closes a corner of its own")
                 continue
@@ -423,6 +451,7 @@ def _in_place(
     zip_length: float | None = None,
     bubble: int = -1,
     film: int = -1,
+    at_v: float | None = None,
 ) -> Mesh | None:
     """The in-place reconnection of the side of half-edge ``h`` on a copy of ``mesh``, or None
     when it would break the network or leave the new film in a closed corner itself (the films
@@ -431,7 +460,19 @@ def _in_place(
 
     ``zip_length`` [sqrt(A)]: the zip (:func:`_zip`, with B = ``bubble`` and e2 = ``film``):
     B's new corner P slides along the rest of e2 until B's wedge there is open by ``REOPEN`` x
-    ``distance``, leaving at least ``zip_length`` of e2. None: in place, no vertex moved."""
+    ``distance``, leaving at least ``zip_length`` of e2. None: in place, no vertex moved.
+
+    ``at_v`` [sqrt(A)]: Q goes to v instead of a, and P slides along e2' as in the zip but by
+    at least ``at_v`` (epsilon', a T1's new film). Why: before the contact a is a junction of
+    two films folded onto each other (e1, e2) and a third (a's), pulled towards v by about one
+    line tension: a is the zip point, and the model's own dynamics carry it to v, a's film
+    following. The four-fold junction forms at v, and v's third film never leaves v: in place
+    (Q at a) instead gives the triangle (a, v, far end of v's third film) from D to E, whose
+    corner at a between that film and the new one is a thin wedge (bubble 30's, 7.4 degrees, at
+    film 137 of the squeezed-triangle case) that tension closes again within 1e-3 reduced
+    time: a reconnection back. At v, E and D keep their films; D and C exchange the triangle
+    (a, v, far end of a's film) that a's film sweeps as a moves, B gives the zip's triangle to
+    E and its sliver to C."""
     work = mesh.copy()
     u, w, c, d, frame = _rewire(work, h)
     # v and a in u's frame: v is u (e1 leaves v) or w (e1 ends at v).
@@ -444,7 +485,11 @@ def _in_place(
         work.positions[w] = point - frame * mesh.box
 
     place(a_point)  # Q, the other end, where a was: no vertex moves
-    if zip_length is not None and not _zip(work, u, bubble, film, distance, zip_length):
+    if at_v is not None:
+        place(v_point)  # Q where the zip ends; P then leaves it along e2'
+        if not _zip(work, u, bubble, film, distance, zip_length, least=at_v):
+            return None
+    elif zip_length is not None and not _zip(work, u, bubble, film, distance, zip_length):
         return None
     if network_problem(work) is not None:
         return None
@@ -463,7 +508,15 @@ def _in_place(
     return work
 
 
-def _zip(work: Mesh, vertex: int, bubble: int, film: int, distance: float, keep: float) -> bool:
+def _zip(
+    work: Mesh,
+    vertex: int,
+    bubble: int,
+    film: int,
+    distance: float,
+    keep: float,
+    least: float = 0.0,
+) -> bool:
     """Slide B's new corner P (= v) along the rest e2' of e2, after :func:`_rewire`.
 
     Why: when B's wedge beyond v (between e2' and B's other film f at v) is closed too, the
@@ -478,8 +531,9 @@ def _zip(work: Mesh, vertex: int, bubble: int, film: int, distance: float, keep:
     B's sliver Q, P, b: P is within ``distance`` of e2 = Q..b); B gives the triangle between f
     and its moved copy to the bubble beyond f, of area 0.5 |f| ``REOPEN`` ``distance`` (the
     base |P P'| times sin of the wedge is the width ``REOPEN`` ``distance``) unless P stops at
-    ``keep``. Returns False (``work`` then to be discarded) when e2' is not longer than
-    ``keep`` (no room to zip).
+    ``keep``. P moves at least ``least`` [sqrt(A)] (the "at v" construction, where the move is
+    the new film's length). Returns False (``work`` then to be discarded) when e2' is not
+    longer than ``keep`` + ``least`` (no room to zip).
     """
     face = work.half_edge_face
     vectors = _edge_vectors(work)
@@ -496,12 +550,12 @@ def _zip(work: Mesh, vertex: int, bubble: int, film: int, distance: float, keep:
     out, back = along(leaving[0]), -along(arriving[0])
     to_b, to_w = (out, back) if leaving[0] >> 1 == film else (back, out)
     length = float(np.hypot(*to_b))
-    if length <= keep:
+    if length <= keep + least:
         return False
     unit = to_b / length
     sine = abs(_cross(unit, to_w)) / max(float(np.hypot(*to_w)), 1e-300)
     opened = REOPEN * distance / max(sine, 1e-300)
-    work.positions[vertex] += min(opened, length - keep) * unit
+    work.positions[vertex] += min(max(opened, least), length - keep) * unit
     return True
 
 

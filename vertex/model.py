@@ -189,6 +189,9 @@ class VertexModel:
         self.contact_events: list[dict[str, Any]] = []
         # (vertex, film) -> lasting, refused since the last topology change (logged once)
         self._contacts_refused: dict[tuple[int, int], bool] = {}
+        # film -> the pair of bubbles it separated before the last contact reconnected it
+        # (vertex.film_contact.BACK_ORDER for a reconnection back)
+        self._contact_pairs: dict[int, tuple[int, int]] = {}
         self.stopped_at: float | None = None  # reduced time a caller's stop rule ended the run
         self.line_events: list[dict[str, Any]] = []
         # The run in progress (sample times, sampler, next sample): a checkpoint taken during
@@ -248,6 +251,7 @@ class VertexModel:
         data["t2_refused_bubbles"] = sorted(self._t2_refused)
         data["contact_events"] = [dict(event) for event in self.contact_events]
         data["contacts_refused"] = [[*k, v] for k, v in sorted(self._contacts_refused.items())]
+        data["contact_pairs"] = [[k, *v] for k, v in sorted(self._contact_pairs.items())]
         if self.contact is not None:
             data["contact_watch"] = {"budget": self.contact.budget, "scans": self.contact.scans}
         data["refusals_logged"] = sorted(self._refusals_logged)
@@ -316,6 +320,9 @@ class VertexModel:
         self.contact_events = [dict(event) for event in data.get("contact_events", [])]
         self._contacts_refused = {
             (int(v), int(f)): bool(lasting) for v, f, lasting in data.get("contacts_refused", [])
+        }
+        self._contact_pairs = {
+            int(e): (int(b), int(d)) for e, b, d in data.get("contact_pairs", [])
         }
         if self.contact is not None and data.get("contact_watch") is not None:
             self.contact.budget = float(data["contact_watch"]["budget"])
@@ -533,6 +540,7 @@ class VertexModel:
         self.t2_events.append(event)
         self._t2_refused.clear()
         self._refusals_logged.clear()
+        self._contact_pairs.clear()  # films and bubbles are renumbered
         state.t2_total += 1
         state.t2_area_lost += record.area
         state.t2_target_area_lost += record.target_area
@@ -576,6 +584,7 @@ class VertexModel:
                 *short_films,
                 contact_distance=watch.distance,
                 neck=self.neck,
+                previous=self._contact_pairs,
             )
             event = {
                 "time": state.time,
@@ -586,6 +595,7 @@ class VertexModel:
                 "distance": record.distance,
                 "area_moved": record.area_moved,
                 "kind": record.kind,
+                "back": record.back,
                 "refused": record.refused,
                 "reason": record.reason,
             }
@@ -596,6 +606,8 @@ class VertexModel:
                 self._contacts_refused[key] = record.lasting
                 continue
             self.contact_events.append(event)
+            if len(record.pair) == 2:
+                self._contact_pairs[record.edge] = (int(record.pair[0]), int(record.pair[1]))
             self._contacts_refused.clear()
             self._refusals_logged.clear()
             self._t2_refused.clear()

@@ -49,7 +49,11 @@ def _closed_corner(fraction=0.35):
             raise AssertionError("no corner of bubble 9 could be closed validly")
 
 
-def test_a_closed_corner_is_found_and_reconnected_with_no_vertex_moved():
+def test_a_closed_corner_is_found_and_reconnected_with_no_vertex_moved(monkeypatch):
+    """In place (ORDER set to it alone: "at v" is valid here and would be taken)."""
+    import vertex.film_contact as film_contact
+
+    monkeypatch.setattr(film_contact, "ORDER", ("in place",))
     mesh, v, e1, e2 = _closed_corner()
     vertex_half, side_half, gap, clearance = contact_pairs(mesh, face_first_half_edges(mesh), 0.01)
     assert vertex_half.size >= 1
@@ -76,6 +80,53 @@ def test_a_closed_corner_is_found_and_reconnected_with_no_vertex_moved():
     assert record.area_moved == pytest.approx(np.abs(moved).max())
     # The contact is gone: v is now an end of e2.
     assert v in mesh.edge_vertices[e2]
+
+
+def test_at_v_moves_the_zip_point_to_v_and_keeps_v_third_film():
+    """ "At v" (the default's first construction): Q, joined to a's and v's third films, goes to
+    v (where the zip of e1 onto e2 ends); P leaves v along e2' by epsilon' (0.075), the new
+    film's length. Asserted: one end of the new film (Q) is where v was, the new film is
+    epsilon' long, two vertices moved, gas moves among four bubbles only and the total area is
+    exact, the network is valid and the contact gone; and that a reconnection back (``previous``
+    naming the pair the film would get) takes in place instead (``BACK_ORDER``)."""
+    distance = 0.01
+    mesh, v, e1, e2 = _closed_corner()
+    vertex_half, side_half, gap, _ = contact_pairs(mesh, face_first_half_edges(mesh), distance)
+    before_positions, before_areas = mesh.positions.copy(), face_areas(mesh)
+    v_point = mesh.positions[v].copy()
+    work = mesh.copy()
+    record = resolve_contact(
+        mesh, int(vertex_half[0]), int(side_half[0]), gap[0], 0.05, 0.075, distance
+    )
+    assert not record.refused, record.reason
+    assert record.kind == "at v" and record.edge == e1 and not record.back
+    check_topology(mesh)
+    ends = mesh.edge_vertices[e1]
+    points = [mesh.positions[x] for x in ends]
+    at_v = [x for x, p in zip(ends, points, strict=True) if np.hypot(*(p - v_point)) < 1e-12]
+    assert len(at_v) == 1  # Q sits where v was
+    assert edge_lengths(mesh)[e1] == pytest.approx(0.075, rel=1e-9)
+    moved = face_areas(mesh) - before_areas
+    assert abs(moved.sum()) < 1e-12
+    assert np.count_nonzero(np.abs(moved) > 1e-12) <= 4
+    assert record.area_moved == pytest.approx(np.abs(moved).max())
+    assert np.count_nonzero(np.any(mesh.positions != before_positions, axis=1)) == 2
+    _, _, after_gap, _ = contact_pairs(mesh, face_first_half_edges(mesh), distance)
+    assert after_gap.size == 0
+    # The same contact as a reconnection back: in place, no vertex moved.
+    new_pair = tuple(int(mesh.half_edge_face[2 * e1 + k]) for k in (0, 1))
+    back = resolve_contact(
+        work,
+        int(vertex_half[0]),
+        int(side_half[0]),
+        gap[0],
+        0.05,
+        0.075,
+        distance,
+        previous={e1: new_pair},
+    )
+    assert back.back and back.kind == "in place"
+    np.testing.assert_array_equal(work.positions, before_positions)
 
 
 def test_a_short_film_is_not_a_closed_corner():

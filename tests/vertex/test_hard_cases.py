@@ -150,16 +150,16 @@ def test_film_contacts_carry_the_squeezed_triangle_to_its_end():
     The first contact is the geometry that broke the run without it: hexagon 53's corner at
     vertex 129 closed, its 0.20-long side 207 lying on the LB's film 168, vertex 132 within
     0.01 of it (measured 0.0098 at 0.2278 reduced; it broke at 0.2295 without the effect).
-    Without the zip the run stopped at 0.5348 where film 137 (0.051 long) had both corners
-    closed (bubble 30's spike at vertex 84, its 3-degree wedge at 83): in place closed the
-    other one, the paper's T1 crossed film 101. The zip slides B's new corner along film 103
-    until the wedge opens (measured: 59 contacts, 3 zips, the first at 0.5124 on film 137).
-    Known limit, kept here on purpose: films 137 and 210 (short films between two nearly
-    straight pairs) are still reconnected back and forth, 13 times each (safety 0.25: 14 and
-    15), against 89 before the flip-back rules; the bound 20 is that measurement with a
-    margin, not a physical law. Tolerances: the safer run reaches its end too, its LB path
-    within 0.067 sqrt(A) of this one (measured; the contacts after 0.51 differ, 5 zips against
-    3), asserted 0.1 sqrt(A).
+    Reconnections back (a film given back the pair of bubbles it had before the last contact
+    on it): with Q at a ("in place" first) films 137 and 210 were reconnected 13 times each,
+    9 and 10 of them back, each closing the thin wedge that in place itself hands bubble E
+    (the triangle a, v, far end of v's third film). With "at v" first (Q where the zip ends)
+    measured: 37 contacts (21 at v, 15 in place, 1 zip), at most 8 on one film (210, by the
+    LB) and at most 4 back (films 210 and 142); film 137 twice; safety 0.25: 32, 7, 3.
+    Asserted: at most 4 back and 8 on one film (the measurement, no margin: a count of this
+    trajectory, which any change of the construction changes), film 137 at most twice (it
+    was 13). Tolerances: the safer run reaches its end too, its LB path within 0.088 sqrt(A)
+    of this one (measured; the contacts after 0.4 differ), asserted 0.1 sqrt(A).
     """
     run, probe, model = _squeezed_with_contacts([])
     samples = len(run.trajectory)
@@ -169,12 +169,10 @@ def test_film_contacts_carry_the_squeezed_triangle_to_its_end():
     done = [e for e in model.contact_events if not e["refused"]]
     first = done[0]
     assert (first["bubble"], first["vertex"], first["film"], first["edge"]) == (53, 132, 168, 207)
-    assert first["kind"] == "in place" and first["time"] < 0.2295
-    zips = [e for e in done if e["kind"] == "zip"]
-    assert zips and zips[0]["edge"] == 137 and zips[0]["time"] > 0.51
-    # No reconnection chatter as before the flip-back rules (89 on one film; see above).
+    assert first["kind"] == "at v" and first["time"] < 0.2295
     flips = np.bincount([e["edge"] for e in done])
-    assert flips.max() <= 20
+    backs = np.bincount([e["edge"] for e in done if e["back"]], minlength=1)
+    assert backs.max() <= 4 and flips.max() <= 8 and flips[137] <= 2
     safer_run, safer_probe, safer = _squeezed_with_contacts(["vertex.time_step_safety=0.25"])
     assert safer_probe.problems == [] and safer.invalid_time is None
     assert len(safer_run.trajectory) == samples
