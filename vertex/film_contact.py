@@ -18,6 +18,9 @@ T1 on e1, triggered by the corner closing instead of by e1's length.
 
 The construction
 ----------------
+First "at v" (:func:`_in_place` with ``at_v``): the T1's connectivity with Q at v, where the
+zip of e1 onto e2 ends, and P epsilon' along e2'; a reconnection back (``BACK_ORDER``) and a
+failed "at v" go on to the constructions below. Why and what it moves: :func:`_in_place`.
 When a vertex v comes within ``distance`` of a film e2 of a bubble B it borders, not incident to
 v, and v is B's neighbour-but-one corner of e2 (e1 = (v, a) is the side of B between them) with
 e1 longer than twice that distance (B's angle at a below 30 degrees: a closed corner, not a
