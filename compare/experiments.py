@@ -114,6 +114,8 @@ def _evidence(summary: dict[str, Any], v0: float | None = None) -> RunEvidence:
             "lb_across_flow": summary.get("lb_across_flow"),
             "window_cut_short": summary.get("window_cut_short"),
             "stopped_early_at": summary.get("stopped_early_at"),
+            # The rule's name only ("migrating", "plug", "window closed"); the run says why.
+            "stopped_early_rule": (summary.get("stopped_early_rule") or "").split(":")[0] or None,
             "wall_seconds": summary.get("wall_seconds"),
             "scene_hash": summary.get("scene_hash"),
         },

@@ -16,7 +16,9 @@ Two levels: a dictionary in this process (a sweep worker keeps its foams), and `
 files in a folder, written to a temporary name and renamed into place (atomic), read back only
 when the file holds its own key. :func:`compare.sweep.run_many` points the folder at
 ``relaxed/`` inside its run cache (the environment variable :data:`FOLDER_ENV`, which spawned
-workers inherit); without a run cache only the dictionary is used.
+workers inherit); without a run cache only the dictionary is used. ``$FOAMFLOW_RELAXED_REUSE=0``
+(:data:`REUSE_ENV`) turns both levels off, every run relaxing its own foam: the baseline
+``benchmarks/bench_time_to_answer.py`` measures the lever against.
 """
 
 from __future__ import annotations
@@ -37,9 +39,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["fingerprint", "source_hash", "relaxed_state", "cache_folder", "FOLDER_ENV"]
+__all__ = [
+    "fingerprint",
+    "source_hash",
+    "relaxed_state",
+    "cache_folder",
+    "FOLDER_ENV",
+    "REUSE_ENV",
+]
 
 FOLDER_ENV = "FOAMFLOW_RELAXED_CACHE"
+REUSE_ENV = "FOAMFLOW_RELAXED_REUSE"
 FORMAT = 1
 # States kept in memory per process: a default-scene vertex foam is ~60 kB, a Potts lattice of
 # the default scene ~0.7 MB; a threshold search holds a few seeds per LB size.
@@ -179,6 +189,9 @@ def relaxed_state(
     source : {"memory", "disk", "computed"}
         Where the state came from.
     """
+    if os.environ.get(REUSE_ENV, "1") == "0":  # the no-levers baseline: relax every run
+        arrays, info = relax()
+        return arrays, dict(info), "computed"
     folder = cache_folder()
     source = "memory"
     found = _MEMORY.get(key)

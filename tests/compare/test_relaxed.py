@@ -76,3 +76,25 @@ def test_fingerprint_sees_every_byte_and_type():
     assert fingerprint({"a": 1e-9}) != fingerprint({"a": 1.0000000000000002e-9})
     with pytest.raises(TypeError, match="cannot fingerprint"):
         fingerprint(object())
+
+
+def test_reuse_off_relaxes_every_time_and_keeps_nothing(tmp_path, monkeypatch):
+    """$FOAMFLOW_RELAXED_REUSE=0 (the time-to-answer benchmark's baseline): each call relaxes,
+    nothing is written or remembered; with reuse on, the second call reads the first's state."""
+    calls = []
+
+    def relax():
+        calls.append(1)
+        return {"x": np.arange(3.0) * len(calls)}, {"steps": len(calls)}
+
+    monkeypatch.setenv(FOLDER_ENV, str(tmp_path))
+    monkeypatch.setenv(relaxed.REUSE_ENV, "0")
+    relaxed.clear_memory()
+    sources = [relaxed.relaxed_state("k", relax)[2] for _ in range(2)]
+    assert sources == ["computed", "computed"] and len(calls) == 2
+    assert not list(tmp_path.glob("*.npz"))
+    monkeypatch.delenv(relaxed.REUSE_ENV)
+    first = relaxed.relaxed_state("k", relax)
+    second = relaxed.relaxed_state("k", relax)
+    assert (first[2], second[2], len(calls)) == ("computed", "memory", 3)
+    assert np.array_equal(first[0]["x"], second[0]["x"])
