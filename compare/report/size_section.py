@@ -4,13 +4,16 @@ Each LB size's threshold and relative velocity with their 95 % intervals, then t
 v_th against D/d, or the reason it was refused. The refusal rules of
 :func:`compare.size_study.fit_size_exponent` are checked again on the rows (at least 4 measured
 sizes: the power law's 2 parameters + 2; a span of at least 3x in D/d), so a JSON that carries a
-fit the rules do not allow still shows the reason, never the number.
+fit the rules do not allow still shows the reason, never the number. A study that extends
+written ones (``foam study size --extend``) also lists its parts with their commands and CPU
+seconds, each row's source, and every LB size measured twice with the verdict of the repeat.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from ..size_slopes import shape_sentence, size_shape
 from . import html
 from .box_section import NOT_CONVERGED, UNRESOLVED, study_precision
 from .study_cells import finite, percent, study_header, threshold_cells, velocity_cells
@@ -56,7 +59,15 @@ def _exponent_sentence(summary: dict[str, Any]) -> str:
         why = reason or checked or "the study wrote no fit"
         if fit is not None:
             why = f"{checked} (the JSON holds a fit; the report refuses it)"
-        return f"no exponent: {why}"
+        rows = summary["rows"]
+        shape = shape_sentence(
+            size_shape(
+                [r.get("size_ratio") for r in rows],
+                [r.get("v_threshold") for r in rows],
+                [r.get("log_sigma") for r in rows],
+            )
+        )
+        return f"no exponent: {why}" + (f"; {shape}" if shape else "")
     low, high = fit["interval"]
     text = (
         f"v_th ~ (D/d)^p, p = {number(fit['exponent'], 3)} (95 %: {number(low, 3)} .. "
@@ -71,7 +82,23 @@ def _exponent_sentence(summary: dict[str, Any]) -> str:
     return text
 
 
+def _provenance(summary: dict[str, Any]) -> list[tuple[str, bool]]:
+    """Sentences on the parts of an extended study and its repeats: (text, agrees)."""
+    parts = [
+        f"{p['source']}{': ' + p['command'] if p.get('command') else ''} "
+        f"({number(p.get('cpu_seconds'), 4)} CPU s)"
+        for p in summary.get("cpu_parts", [])
+    ]
+    lines = [("Joined from " + "; ".join(parts), True)] if parts else []
+    for repeat in summary.get("repeats", []):
+        verdict = repeat.get("verdict", "n/a")
+        text = f"LB {number(repeat.get('area_ratio'), 4)} measured twice: {verdict}, "
+        lines.append((text + str(repeat.get("detail", "")), bool(repeat.get("agree"))))
+    return lines
+
+
 def _sizes_table(rows: list[dict[str, Any]], units: str) -> Table:
+    sourced = any("source" in row for row in rows)
     body = []
     for row in rows:
         body.append(
@@ -88,6 +115,7 @@ def _sizes_table(rows: list[dict[str, Any]], units: str) -> Table:
                 number(row.get("over_experiment"), 3),
                 str(row.get("runs", "n/a")),
                 number(row.get("cpu_seconds"), 4),
+                *([str(row.get("source", "n/a"))] if sourced else []),
             ]
         )
     columns = [
@@ -104,6 +132,7 @@ def _sizes_table(rows: list[dict[str, Any]], units: str) -> Table:
         "v_th / experiment",
         "runs",
         "CPU s",
+        *(["source"] if sourced else []),
     ]
     return Table(columns, body)
 
@@ -156,6 +185,9 @@ def size_section(item: StudyInput, identifier: str, scene_hash: str) -> list[str
     sentence = _exponent_sentence(summary)
     css = "missing" if sentence.startswith("no exponent") else "agreement"
     body.append(html.paragraph(sentence, identifier=f"{identifier}-exponent", css_class=css))
+    for i, (text, agrees) in enumerate(_provenance(summary)):
+        mark = None if agrees else "missing"
+        body.append(html.paragraph(text, identifier=f"{identifier}-part-{i}", css_class=mark))
     body.append(
         html.table(
             f"tab-{identifier}",
