@@ -97,8 +97,16 @@ def build_parser() -> argparse.ArgumentParser:
     threshold.add_argument("--model", choices=("vertex", "potts"), default="vertex")
     add_sweep_arguments(threshold)
     bench = commands.add_parser("bench", help="run the benchmarks in benchmarks/ (source tree)")
-    bench.add_argument("--quick", action="store_true", help="small sizes only")
-    bench.add_argument("names", nargs="*", help="benchmark names (default: all), e.g. vertex_step")
+    bench.add_argument(
+        "--quick",
+        action="store_true",
+        help="small sizes only; leaves out time_to_answer (minutes) unless it is named",
+    )
+    bench.add_argument(
+        "names",
+        nargs="*",
+        help="benchmark names (default: all), e.g. vertex_step, time_to_answer",
+    )
     bench.add_argument(
         "--json",
         action="store_true",
@@ -575,6 +583,14 @@ def threshold_sentence(result, units: dict | None = None) -> str:
     )
 
 
+# Benchmarks that `foam bench --quick` leaves out unless named: they take minutes even with
+# --quick. The full run (`foam bench`, `foam bench --json`) runs them.
+FULL_RUN_ONLY = {
+    "time_to_answer": "four to five threshold searches: 5-10 CPU minutes on the quick scene, "
+    "15-25 on default",
+}
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     import subprocess
 
@@ -591,8 +607,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 f"benchmark {name!r} is not allowed: expected one of {', '.join(known)}"
             )
     chosen = [known[n] for n in args.names] if args.names else scripts
+    skipped = {}
+    if args.quick and not args.names:
+        skipped = {n: why for n, why in FULL_RUN_ONLY.items() if n in known}
+        chosen = [s for s in chosen if s.stem.removeprefix("bench_") not in skipped]
     if args.json:
-        return _bench_json(chosen, args.quick)
+        return _bench_json(chosen, args.quick, skipped)
+    for name, why in skipped.items():
+        print(f"== bench_{name}.py: skipped with --quick ({why}); name it to run it", flush=True)
     status = 0
     for script in chosen:
         print(f"== {script.name}", flush=True)
@@ -601,12 +623,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return status
 
 
-def _bench_json(scripts: list[Path], quick: bool) -> int:
+def _bench_json(scripts: list[Path], quick: bool, skipped: dict[str, str] | None = None) -> int:
     """``foam bench --json``: each benchmark run with ``--json``, their objects in one.
 
     A benchmark prints its table on stderr and one JSON object on stdout; its figures appear
     under its name (``vertex_step``, ``potts_sweep``). One that fails or prints no object is
     listed with its exit status under ``"error"``, and the command's status is then non-zero.
+    ``skipped`` (name: why) are listed under ``"skipped"``: left out of a ``--quick`` run
+    (:data:`FULL_RUN_ONLY`), so the JSON says which figures it does not hold.
     """
     import json
     import os
@@ -626,6 +650,8 @@ def _bench_json(scripts: list[Path], quick: bool) -> int:
         "load_average_at_start": list(os.getloadavg()),
         "benchmarks": {},
     }
+    if skipped:
+        report["skipped"] = dict(skipped)
     status = 0
     for script in scripts:
         command = [sys.executable, str(script), "--json"] + (["--quick"] if quick else [])

@@ -67,3 +67,21 @@ def test_bench_json_collects_each_benchmark_and_reports_a_failure(tmp_path, caps
 def test_bench_unknown_name_exits_2(capsys):
     assert main(["bench", "--json", "no_such_bench"]) == 2
     assert "no_such_bench" in capsys.readouterr().err
+
+
+def test_bench_quick_leaves_out_the_slow_benchmark_unless_named(monkeypatch):
+    """`foam bench --json --quick` skips time_to_answer and says so in the JSON's "skipped";
+    named, it runs with --quick; the full run (no --quick) runs it."""
+    from compare import cli
+
+    seen = []
+    monkeypatch.setattr(
+        cli, "_bench_json", lambda scripts, quick, skipped=None: seen.append((scripts, skipped))
+    )
+    for argv in (["--quick"], ["--quick", "time_to_answer"], []):
+        main(["bench", "--json", *argv])
+    names = [[s.stem.removeprefix("bench_") for s in scripts] for scripts, _ in seen]
+    assert "time_to_answer" not in names[0] and "vertex_step" in names[0]
+    assert set(seen[0][1]) == {"time_to_answer"}
+    assert names[1] == ["time_to_answer"] and not seen[1][1]
+    assert "time_to_answer" in names[2] and not seen[2][1]
