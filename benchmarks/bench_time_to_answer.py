@@ -63,7 +63,7 @@ WITHOUT = {
 # an option of the scene, measured so that its share of the time to an answer is known.
 EXTRA = {"vertex": {"with_implicit": ["--set", "effects.pressure.scheme=implicit"]}, "potts": {}}
 # A warm-up run: the measured scene, shortened (the kernels are those of the full run).
-SHORT = ["run.duration=1.0", "run.transient=0.5", "run.samples=5"]
+SHORT = ["run.duration=1.5", "run.transient=0.5", "run.samples=15"]
 
 
 def variants(model: str) -> dict[str, list[str]]:
@@ -195,6 +195,21 @@ def compare_searches(without: dict, with_: dict) -> dict:
             r: len([k for k, rk in zip(stopped, rules, strict=True) if rk == r and k in flips])
             for r in sorted(set(rules))
         },
+        # Each flip: the run with the levers and the full-window run of the same foam and v0.
+        "flips": [
+            {
+                "v0": k[0],
+                "seed": k[1],
+                "verdict_without": base[k]["verdict"],
+                "verdict_with": fast[k]["verdict"],
+                "stopped_early_at": fast[k].get("stopped_early_at"),
+                "stopped_early_rule": fast[k].get("stopped_early_rule"),
+                "lb_relative_displacement_without": base[k].get("lb_relative_displacement"),
+                "lb_relative_displacement_with": fast[k].get("lb_relative_displacement"),
+                "t1_lb_in_window_without": base[k].get("t1_lb_in_window"),
+            }
+            for k in sorted(flips)
+        ],
         "same_threshold": without["data"]["v_threshold"] == v_th,
         "threshold_inside_interval_without": inside,
     }
@@ -235,6 +250,11 @@ def main() -> None:
         action="store_true",
         help="one JSON object on stdout, the table on stderr (foam bench --json)",
     )
+    parser.add_argument(
+        "--keep",
+        type=Path,
+        help="a new folder to keep every search's output and run cache in (default: deleted)",
+    )
     args = parser.parse_args()
     table = sys.stderr if args.json else sys.stdout
     scene = "quick" if args.quick else "default"
@@ -245,8 +265,12 @@ def main() -> None:
     # The long searches (without the levers) first, so that the last to finish is not alone.
     jobs = [(scene, m, v) for v in ("without", "with", "with_implicit") for m in args.models]
     jobs = [job for job in jobs if job[2] in variants(job[1])]
-    with tempfile.TemporaryDirectory(prefix="foam-tta-") as folder:
-        found = run_searches(jobs, Path(folder), args.parallel)
+    if args.keep:
+        args.keep.mkdir(parents=True, exist_ok=False)
+        found = run_searches(jobs, args.keep, args.parallel)
+    else:
+        with tempfile.TemporaryDirectory(prefix="foam-tta-") as folder:
+            found = run_searches(jobs, Path(folder), args.parallel)
     print(
         "model    search          CPU s   ratio  runs  stopped  flips (stopped)  v_th [95 %]",
         file=table,
