@@ -18,6 +18,9 @@ as a child process, run as:
     the scene as it is (its defaults: ``compare.early_stop``, ``effects.pressure.scheme``) and a
     fresh, empty run cache (the relaxed states are shared through it and the process's memory;
     nothing is read back from an earlier command);
+``with_both``
+    ``with`` and ``compare.early_stop = "both"``: settled plug runs stop too (opt-in; the
+    flips below are its error rate);
 ``with_implicit`` (vertex only)
     ``with`` and ``effects.pressure.scheme = "implicit"``: the implicit gas step is an option
     of the scene, not its default; this search says what it would add.
@@ -61,7 +64,14 @@ WITHOUT = {
 }
 # Searches beyond "without" and "with" (the scene's defaults): the vertex model's implicit gas,
 # an option of the scene, measured so that its share of the time to an answer is known.
-EXTRA = {"vertex": {"with_implicit": ["--set", "effects.pressure.scheme=implicit"]}, "potts": {}}
+# And "both" early-stop rules (the plug rule is opt-in: its error rate is what is measured).
+EXTRA = {
+    "vertex": {
+        "with_both": ["--set", "compare.early_stop=both"],
+        "with_implicit": ["--set", "effects.pressure.scheme=implicit"],
+    },
+    "potts": {"with_both": ["--set", "compare.early_stop=both"]},
+}
 # A warm-up run: the measured scene, shortened (the kernels are those of the full run).
 SHORT = ["run.duration=1.5", "run.transient=0.5", "run.samples=15"]
 
@@ -263,7 +273,8 @@ def main() -> None:
     for model in args.models:
         warm_up(scene, model)
     # The long searches (without the levers) first, so that the last to finish is not alone.
-    jobs = [(scene, m, v) for v in ("without", "with", "with_implicit") for m in args.models]
+    order = ("without", "with", "with_both", "with_implicit")
+    jobs = [(scene, m, v) for v in order for m in args.models]
     jobs = [job for job in jobs if job[2] in variants(job[1])]
     if args.keep:
         args.keep.mkdir(parents=True, exist_ok=False)

@@ -20,8 +20,12 @@ run, and this module reads the same verdict over the window so far [transient, t
 ``plug`` (mode ``both`` only)
     After half the window, no migration, and the displacement extrapolated to the end of the
     window at the upper bound of the LB's relative velocity (mean + ``PLUG_ERRORS`` block
-    standard errors, or 0) stays below 0.5 d. This one can be wrong: a pinned LB that
-    unpins late (the ensemble's jittered foams do); its error rate is measured, not bounded.
+    standard errors, or 0) stays below 0.5 d / ``MARGIN`` (0.25 d): the same margin of 2 as
+    the migrating rule, the other way. This one can be wrong: a pinned LB that unpins late
+    (the ensemble's jittered foams do), or a creeping Potts LB that speeds up (its velocity
+    is not constant, the extrapolation assumes it is); its error rate is measured, not
+    bounded (docs/physics-findings.md, item 18: without the margin, 2 of 13 plug stops of
+    a quick Potts search were wrong).
 
 A stopped run says so: ``stopped_early_at`` (model time), ``stopped_early_rule`` (which of the
 above) in its summary; its LB velocity and stderr are over the shorter window, so the velocity
@@ -115,9 +119,9 @@ class SettleRule:
                 if stats.lb_velocity_stderr == stats.lb_velocity_stderr
                 else 0.0
             )
-            upper = max(stats.lb_relative_velocity + PLUG_ERRORS * stderr, 0.0)
+            upper = max(stats.lb_relative_velocity + self.plug_errors * stderr, 0.0)
             reach = stats.lb_relative_displacement + upper * (self.end - stats.end)
-            if not stats.migrating and reach < MIGRATION_DISPLACEMENT * size:
+            if not stats.migrating and reach < MIGRATION_DISPLACEMENT * size / self.margin:
                 return "plug"
         return ""
 
@@ -131,7 +135,8 @@ class SettleRule:
             "needs)",
             "plug": f"after {PLUG_WINDOW_FRACTION:g} of the window, the displacement at the LB's "
             f"relative velocity + {self.plug_errors:g} stderr cannot reach "
-            f"{MIGRATION_DISPLACEMENT:g} d by its end",
+            f"{MIGRATION_DISPLACEMENT / self.margin:g} d by its end ({self.margin:g}x short of "
+            "what migration needs)",
         }[rule]
 
 

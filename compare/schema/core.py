@@ -330,11 +330,11 @@ COMPARE = {
     ),
     "early_stop": Key(
         "str",
-        "both",
+        "migrating",
         choices=("off", "migrating", "both"),
         doc="run.stop_when_settled for the runs of a threshold search (the velocity curve and "
-        "the example run always run their full window); both: settled migrating and plug runs "
-        "stop (the plug rule's error rate is measured, docs/physics-findings.md item 18)",
+        "the example run always run their full window); both: settled plug runs stop too, a "
+        "bet whose error rate is measured, not bounded (docs/physics-findings.md item 18)",
         role="speed",
     ),
     "relative_precision": Key(

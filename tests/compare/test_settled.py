@@ -12,7 +12,7 @@ from compare import api
 from compare.analysis import MIGRATION_DISPLACEMENT, MIGRATION_T1S, measure_window
 from compare.experiments import SweepOptions, classify_each, velocity_curve
 from compare.scene import load_scene
-from compare.settled import MARGIN, SettleRule, prefix
+from compare.settled import MARGIN, PLUG_ERRORS, SettleRule, prefix
 
 # The quick vertex foam well above its threshold (~0.05 m/s): the LB migrates within the window.
 FAST = ["effects.flow.velocity=0.15"]
@@ -30,9 +30,11 @@ def _replayed_stop(result, mode: str) -> tuple[float, str] | None:
     return None
 
 
-# A Potts run just below its threshold (~0.055 pixel/MCS) that the plug rule settles (one of
-# benchmarks/early_stop_check.py's runs).
-SLOW_POTTS = [f"effects.flow.velocity={0.0555 * 0.85!r}", "foam.seed=1"]
+# A quick Potts plug run that the plug rule (margin 2: the reach below 0.25 d) settles at 0.68
+# of the run: one of the runs of the quick Potts threshold search of
+# benchmarks/bench_time_to_answer.py (its p(v0) is wide: plug and migrating runs from 0.016
+# to 0.22 pixel/MCS). The run at 0.85 x 0.0555 used before settles only without the margin.
+SLOW_POTTS = ["effects.flow.velocity=0.06284405215263703", "foam.seed=2"]
 
 
 @pytest.mark.parametrize(
@@ -53,7 +55,20 @@ def test_stopped_run_is_the_prefix_of_the_full_run(model, overrides, mode, verdi
     assert replay[0] <= when <= replay[0] + slack
     traj = full.trajectory
     expected = traj[traj["time"] <= when].reset_index(drop=True)
-    pd.testing.assert_frame_equal(stopped.trajectory, expected, check_exact=True)
+    # A Potts neighbour change within flicker_time of the stop is not yet confirmed: the full
+    # run may later drop it as a flicker (its regain comes after the stop), so the T1 counts
+    # are the full run's only up to when - flicker_time; every other column to the stop.
+    t1_columns = [c for c in expected.columns if c.startswith("t1_")]
+    flicker = full.summary["scene"]["potts"]["flicker_time"] if model == "potts" else 0.0
+    final = expected["time"] <= when - flicker
+    pd.testing.assert_frame_equal(
+        stopped.trajectory.drop(columns=t1_columns),
+        expected.drop(columns=t1_columns),
+        check_exact=True,
+    )
+    pd.testing.assert_frame_equal(
+        stopped.trajectory.loc[final, t1_columns], expected.loc[final, t1_columns], check_exact=True
+    )
     assert stopped.summary["verdict"] == full.summary["verdict"] == verdict
     assert stopped.summary["window"][1] == pytest.approx(when)
     assert any("stopped early" in note for note in stopped.summary["notes"])
@@ -73,6 +88,23 @@ def test_migrating_rule_needs_twice_the_verdicts_evidence():
     assert full.summary["migrating"]
 
 
+def test_plug_rule_keeps_a_margin_of_two():
+    """Where the plug rule stops a run, the window so far extrapolated to the run's end at the LB
+    velocity + PLUG_ERRORS block errors stays below 0.5 d / MARGIN (half of what migration
+    needs), after half the window; and the full run is plug."""
+    full = api.run("quick", "potts", SLOW_POTTS)
+    t, rule = _replayed_stop(full, "both")
+    assert rule == "plug"
+    summary = full.summary
+    transient, end = summary["model_transient"], summary["model_duration"]
+    stats = measure_window(prefix(full.model_run, t), transient)
+    assert stats.end - transient >= 0.5 * (end - transient)
+    upper = max(stats.lb_relative_velocity + PLUG_ERRORS * stats.lb_velocity_stderr, 0.0)
+    reach = stats.lb_relative_displacement + upper * (end - stats.end)
+    assert reach < MIGRATION_DISPLACEMENT * full.model_run.length_scale / MARGIN
+    assert summary["verdict"] == "plug"
+
+
 def test_off_is_the_full_run():
     """The default (off) never stops a run: the window reaches the run's end."""
     result = api.run("quick", "vertex", [*FAST, "run.duration=4.0", "run.transient=1.0"])
@@ -87,6 +119,8 @@ def test_threshold_runs_stop_but_curve_points_do_not():
     options = SweepOptions(workers=1)
     (evidence,) = classify_each(scene, "vertex", [0.15], options)
     assert evidence.details["stopped_early_at"] is not None
+    # The rule's name only, as the threshold.json and the time-to-answer benchmark read it.
+    assert evidence.details["stopped_early_rule"] in ("migrating", "window closed")
     curve = velocity_curve(
         scene.with_overrides(["compare.seeds_per_velocity=1"]), "vertex", [0.15], options
     )
