@@ -586,8 +586,7 @@ def threshold_sentence(result, units: dict | None = None) -> str:
 # Benchmarks that `foam bench --quick` leaves out unless named: they take minutes even with
 # --quick. The full run (`foam bench`, `foam bench --json`) runs them.
 FULL_RUN_ONLY = {
-    "time_to_answer": "four to five threshold searches: 5-10 CPU minutes on the quick scene, "
-    "15-25 on default",
+    "time_to_answer": "seven threshold searches: ~3 CPU minutes on the quick scene, ~25 on default",
 }
 
 
