@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import types
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -65,9 +66,36 @@ def plain_python(function: Callable) -> Callable:
 
 # MCS between two measures of the bubbles' reach that decide whether threads are safe.
 REACH_MCS = 4.0
-# Padded lattices above this many sites get the label-row hints: below, the labels stay in the
-# core's cache and the hints cost more (2 ns per attempt at 256^2) than they save.
-PREFETCH_ROWS_ABOVE = 1 << 17
+# Bytes of L2 a tile's site needs: the 13.4 the state holds per site (padded labels 4, unlike
+# count 1, boundary set 4, positions in it 4) with room for the rest the sweep touches.
+TILE_BYTES_PER_SITE = 16
+# The core's L2 when the system does not say [byte]: 2 MiB, the Xeon the threshold was set on.
+DEFAULT_L2_BYTES = 2 << 20
+
+
+def l2_cache_bytes(cache_folder: str = "/sys/devices/system/cpu/cpu0/cache") -> int:
+    """Size of the first core's level-2 data (or unified) cache [byte], from Linux's sysfs.
+
+    :data:`DEFAULT_L2_BYTES` when sysfs does not say (another system, a container without it).
+    """
+    try:
+        for index in sorted(Path(cache_folder).glob("index*")):
+            level = (index / "level").read_text().strip()
+            kind = (index / "type").read_text().strip()
+            if level == "2" and kind in ("Unified", "Data"):
+                size = (index / "size").read_text().strip().upper()
+                scale = {"K": 1 << 10, "M": 1 << 20}.get(size[-1:], 1)
+                return int(size.rstrip("KM")) * scale
+    except (OSError, ValueError):
+        pass
+    return DEFAULT_L2_BYTES
+
+
+# Tiles above this many sites get the label-row hints: below, the tile's data stay in the
+# core's L2 and the hints cost more (2 ns per attempt at 256^2 on a 2 MiB L2) than they save;
+# above, the labels of an attempt come from L3 or memory and the hints hide that wait (on a
+# 512 KiB L2, 1024^2 order 2 in 256^2 tiles: 1.25x). 1 << 17 sites on a 2 MiB L2, as before.
+PREFETCH_ROWS_ABOVE = l2_cache_bytes() // TILE_BYTES_PER_SITE
 
 
 @njit(cache=True)
@@ -132,7 +160,7 @@ def metropolis_sweep(
 def row_hints(lattice: Lattice) -> np.ndarray:
     """Padded offsets whose cache lines hold the energy stencil of a site: rows -r..r, columns
     -r and +r (r the stencil's reach); empty when a tile has at most
-    :data:`PREFETCH_ROWS_ABOVE` sites (its data then stay in the core's cache)."""
+    :data:`PREFETCH_ROWS_ABOVE` sites (its data then stay in the core's L2)."""
     if lattice.tile_capacity <= PREFETCH_ROWS_ABOVE:
         return np.zeros(0, dtype=np.int64)
     reach = int(np.abs(lattice.stencil).max())

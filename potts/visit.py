@@ -82,6 +82,27 @@ def _hint_rows(padded, row_hints, centre):
         prefetch(padded, centre + row_hints[k])
 
 
+# Relative margin of :func:`rejected_without_exp` over the rounding of its polynomial, of
+# ``dH / T`` against ``dH * (1 / T)`` and of ``math.exp`` (a few ulp, 2^-52 each).
+EXP_BOUND_MARGIN = 1e-12
+
+
+@njit(cache=True, inline="always")
+def rejected_without_exp(number, reduced_change):
+    """True when ``number >= exp(-x)`` is certain without computing the exp (``x >= 0``).
+
+    ``exp(x) >= 1 + x + x^2/2 + x^3/6`` for x >= 0, so ``number * (1 + x + x^2/2 + x^3/6) >=
+    1 + margin`` implies ``number >= exp(-x)`` with a relative margin (:data:`EXP_BOUND_MARGIN`)
+    far above the rounding errors: the Metropolis decision is the one of the exp, bit for bit,
+    and the exp runs only when the bound cannot decide. At x = 1 (2) the bound leaves 0.375
+    (0.158) of the numbers to the exp, against its own 0.368 (0.135): the exp is computed for
+    the accepted copies and a few % of the rejected ones. ``x = inf`` (a wall): rejected here
+    for any number > 0 (``0 * inf`` is NaN, left to the exp, which rejects too).
+    """
+    x = reduced_change
+    return number * (1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))) >= 1.0 + EXP_BOUND_MARGIN
+
+
 @njit(cache=True)
 def visit(
     arrays,
@@ -164,6 +185,9 @@ def attempt_loop(
     for ahead in range(LOOKAHEAD):
         upcoming[ahead] = stream_uniform(key, first_draw + ahead)
     n_boundary = tile_count[tile]
+    # 1 / B, recomputed when a copy changes B: the same value as a division per attempt.
+    clock_step = 1.0 / n_boundary if n_boundary > 0 else 0.0
+    inverse_temperature = 1.0 / temperature if temperature > 0.0 else 0.0
     attempts = 0
     accepted = 0
     while clock < limit and attempts < max_attempts:
@@ -175,7 +199,7 @@ def attempt_loop(
             draw = upcoming[attempts & mask] * n_boundary
             index = int(draw)
             site = boundary_sites[base + index]
-            clock += 1.0 / n_boundary
+            clock += clock_step
             later = stream_uniform(key, first_draw + attempts + LOOKAHEAD)
             upcoming[attempts & mask] = later
             prefetch(boundary_sites, base + int(later * n_boundary))
@@ -229,7 +253,10 @@ def attempt_loop(
                 continue
             # The acceptance number: the draw's bits below the target and the source, uniform on
             # a grid of 2^-(50 - log2 B): finer than 1e-7 for any B < 2^26.
-            if fraction - k >= math.exp(-energy_change / temperature):
+            number = fraction - k
+            if rejected_without_exp(number, energy_change * inverse_temperature):
+                continue
+            if number >= math.exp(-energy_change / temperature):
                 continue
         if connectivity is not None and not keeps_bubbles_connected(
             padded, ring_offsets, centre, old, new
@@ -241,5 +268,7 @@ def attempt_loop(
             ring_dy, ring_dx, tile_of_row, tile_of_column, capacity, y, x, old, new,
         )  # fmt: skip
         n_boundary = tile_count[tile]
+        if n_boundary > 0:
+            clock_step = 1.0 / n_boundary
         accepted += 1
     return clock, attempts, accepted
