@@ -9,8 +9,16 @@ from potts.lattice import HALO, RING, Lattice
 from potts.model import PottsModel, PottsParameters
 from potts.observables import component_count, max_component_count
 from potts.state import PottsState
-from potts.sweep import Sweep, metropolis_sweep, plain_python
+from potts.sweep import (
+    DEFAULT_L2_BYTES,
+    TILE_BYTES_PER_SITE,
+    Sweep,
+    l2_cache_bytes,
+    metropolis_sweep,
+    plain_python,
+)
 from potts.terms import KERNEL_REQUESTS, AreaConstraint, BoundaryEnergy, CentreOfMassDrive
+from potts.visit import rejected_without_exp
 
 
 def _all_terms(lattice, state, force=0.2):
@@ -296,3 +304,41 @@ def test_padded_labels_follow_copies_across_the_periodic_edges(random_foam):
     assert np.count_nonzero(moved != edge_labels) > 20  # the edges really changed
     assert np.array_equal(state.padded_labels, np.pad(state.labels, HALO, mode="wrap").ravel())
     assert state.consistency_errors(lattice) == []
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_exp_bound_rejects_only_numbers_the_exp_rejects(compiled):
+    # The bound decides before the exp only where exp(-x) <= 1 / (1 + x + x^2/2 + x^3/6) makes
+    # the decision certain: at the numbers closest to exp(-x) (a few ulp either side) and at
+    # random ones, a rejection by the bound is a rejection by the exp, so the chain is the same.
+    rejected = rejected_without_exp if compiled else rejected_without_exp.py_func
+    rng = np.random.default_rng(5)
+    for x in (0.0, 1e-300, 1e-12, 1e-6, 0.1, 0.5, 1.0, 2.0, 5.0, 20.0, 700.0, 1e5, np.inf):
+        threshold = np.exp(-x)
+        near = [threshold * (1 + k * 2.0**-52) for k in range(-8, 9)]
+        for number in [*near, *rng.random(200)]:
+            if rejected(number, x):
+                assert number >= np.exp(-x), (x, number)
+
+
+def test_exp_bound_leaves_to_the_exp_little_more_than_the_accepted_share():
+    # At x = dH / T = 1 and 2 the exp is computed for a number below 1 / (1 + x + x^2/2 +
+    # x^3/6) = 0.375 and 0.158 only, against the acceptance exp(-x) = 0.368 and 0.135.
+    numbers = np.random.default_rng(6).random(20_000)
+    for x, bound in ((1.0, 0.375), (2.0, 3 / 19)):
+        left = np.mean([not rejected_without_exp(number, x) for number in numbers])
+        assert left == pytest.approx(bound, abs=0.01)
+        assert left - np.exp(-x) < 0.025
+
+
+def test_l2_size_is_read_from_sysfs_and_sets_the_hint_threshold(tmp_path):
+    # The threshold is the sites whose tile data fit in the core's L2: 2 MiB gives the 1 << 17
+    # of the 2 MiB Xeon it was set on; a 512 KiB L2 (Zen 3) a quarter of it.
+    for level, kind, size in (("1", "Data", "32K"), ("2", "Unified", "512K")):
+        index = tmp_path / f"index{level}"
+        index.mkdir()
+        for name, value in (("level", level), ("type", kind), ("size", size)):
+            (index / name).write_text(value + "\n")
+    assert l2_cache_bytes(str(tmp_path)) == 512 * 1024
+    assert l2_cache_bytes(str(tmp_path / "absent")) == DEFAULT_L2_BYTES
+    assert DEFAULT_L2_BYTES // TILE_BYTES_PER_SITE == 1 << 17
