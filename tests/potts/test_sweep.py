@@ -317,8 +317,9 @@ def test_exp_bound_rejects_only_numbers_the_exp_rejects(compiled):
         threshold = np.exp(-x)
         near = [threshold * (1 + k * 2.0**-52) for k in range(-8, 9)]
         for number in [*near, *rng.random(200)]:
-            if rejected(number, x):
-                assert number >= np.exp(-x), (x, number)
+            with np.errstate(invalid="ignore"):  # 0 * inf: NaN, left to the exp
+                if rejected(number, x):
+                    assert number >= np.exp(-x), (x, number)
 
 
 def test_exp_bound_leaves_to_the_exp_little_more_than_the_accepted_share():
