@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from .lattice import HALO
+from .prefetch import prefetch
 
 
 def ring_run_rule(same_as_old: int) -> bool:
@@ -134,6 +135,12 @@ def copy_site(
     ~600 ns, several times its own work (issue 13).
     """
     ny, nx = labels.shape
+    # The unlike counts and set positions of the 3 x 3 block around the site are read below:
+    # hinted first, their waits overlap the centroid updates (hints only: no result changes).
+    for dy in (-1, 0, 1):
+        row_start = wrap_y[y + dy + HALO] * nx
+        prefetch(unlike_count, row_start + x)
+        prefetch(position, row_start + x)
     # Each bubble receives or loses the site at the image nearest to its own centroid.
     for bubble, sign in ((old, -1.0), (new, 1.0)):
         centroid_x = sum_x[bubble] / area[bubble]
