@@ -91,11 +91,16 @@ def l2_cache_bytes(cache_folder: str = "/sys/devices/system/cpu/cpu0/cache") -> 
     return DEFAULT_L2_BYTES
 
 
-# Tiles above this many sites get the label-row hints: below, the tile's data stay in the
-# core's L2 and the hints cost more (2 ns per attempt at 256^2 on a 2 MiB L2) than they save;
-# above, the labels of an attempt come from L3 or memory and the hints hide that wait (on a
-# 512 KiB L2, 1024^2 order 2 in 256^2 tiles: 1.25x). 1 << 17 sites on a 2 MiB L2, as before.
-PREFETCH_ROWS_ABOVE = l2_cache_bytes() // TILE_BYTES_PER_SITE
+# An untiled lattice above this many sites gets the label-row hints: below, its data stay in the
+# core's cache and the hints cost more (2 ns per attempt at 256^2) than they save (2 MiB L2; on
+# a 512 KiB L2 too: 256^2 order 4 loses 5-7 % with them).
+PREFETCH_ROWS_ABOVE = 1 << 17
+# A tile of a larger lattice gets them above this many sites, those whose data fill the core's
+# L2 (1 << 17 on a 2 MiB L2, as for an untiled lattice). Measured on a 512 KiB L2 (AMD EPYC,
+# 1024^2 order 2 in 256^2 tiles): 14-21 % fewer ns per attempt with them. A tile is not a compact
+# lattice: each of its rows is a stretch of a longer row (4 KiB apart at 1024^2), so its lines
+# come from more pages and L3 once it overflows the L2.
+TILE_PREFETCH_ROWS_ABOVE = l2_cache_bytes() // TILE_BYTES_PER_SITE
 
 
 @njit(cache=True)
@@ -159,9 +164,11 @@ def metropolis_sweep(
 
 def row_hints(lattice: Lattice) -> np.ndarray:
     """Padded offsets whose cache lines hold the energy stencil of a site: rows -r..r, columns
-    -r and +r (r the stencil's reach); empty when a tile has at most
-    :data:`PREFETCH_ROWS_ABOVE` sites (its data then stay in the core's L2)."""
-    if lattice.tile_capacity <= PREFETCH_ROWS_ABOVE:
+    -r and +r (r the stencil's reach); empty when a lattice has at most
+    :data:`PREFETCH_ROWS_ABOVE` sites or a tile of a larger one at most
+    :data:`TILE_PREFETCH_ROWS_ABOVE` (their data then stay in the core's cache)."""
+    above = PREFETCH_ROWS_ABOVE if lattice.n_tiles == 1 else TILE_PREFETCH_ROWS_ABOVE
+    if lattice.tile_capacity <= above:
         return np.zeros(0, dtype=np.int64)
     reach = int(np.abs(lattice.stencil).max())
     return np.array(
