@@ -10,7 +10,9 @@ bubbles, neighbour order 2, 256^2 tiles, boundary + area + drive, connectivity o
 
 * process CPU time per MCS, best of ``--rounds`` interleaved chunks of each kernel (on a
   shared machine the best chunk is the least disturbed; the interleaving puts the two kernels'
-  chunks close in time);
+  chunks close in time), and the median over the rounds of the ratio of the two kernels' chunks
+  of the same round (the same MCS of the chain: the cost per MCS grows by ~15 % over the first
+  10 MCS as the brick boundaries roughen, which a best-of ratio mixes up with the kernels);
 * instructions per MCS under ``valgrind --tool=callgrind``, repeatable whatever the load: two
   child processes per kernel run the same set-up and warm-up, one of them ``--mcs`` more MCS;
   the difference of their totals is the instructions of those MCS. Instructions are not
@@ -148,14 +150,21 @@ def main() -> None:
         runs = {
             name: build(package_of(commit), warm_mcs=args.warm) for name, commit in kernels.items()
         }
-        best = dict.fromkeys(runs, np.inf)
+        seconds = {name: [] for name in runs}
         for _ in range(args.rounds):
             for name, (sweep, state, rng) in runs.items():
                 start = time.process_time()
                 sweep.run(state, rng, args.chunk)
-                best[name] = min(best[name], (time.process_time() - start) / args.chunk)
+                seconds[name].append((time.process_time() - start) / args.chunk)
         for name in runs:
-            out[name] = {"cpu_ms_per_mcs": best[name] * 1e3}
+            out[name] = {"cpu_ms_per_mcs": min(seconds[name]) * 1e3}
+        if args.commit:
+            # Chunk k of both kernels runs the same MCS of the same chain (when the change keeps
+            # it) moments apart: their ratio compares like with like as B grows with the
+            # boundaries' roughness, and the median is robust to a chunk another tenant slowed.
+            paired = np.array(seconds[args.commit]) / np.array(seconds["this tree"])
+            out["paired_ratio_median"] = float(np.median(paired))
+            out["paired_ratio_quartiles"] = [float(q) for q in np.percentile(paired, [25, 75])]
     out["load_average_end"] = list(os.getloadavg())
     if args.commit:
         key = "instructions_per_mcs" if args.valgrind else "cpu_ms_per_mcs"
