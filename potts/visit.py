@@ -35,6 +35,8 @@ What makes an attempt cheap
   the label rows around the site of attempt i + 8. The cache misses of several attempts then
   overlap instead of queueing (2.2x at 4096^2). A hint is not a load; the states are what they
   would be without it.
+* The Metropolis exp runs only when a cubic bound cannot decide (:func:`rejected_without_exp`):
+  for dH / T >= 1 most rejections are decided without it, bit for bit as the exp would.
 * The loop and the copy it calls run without numba's reference counting (``_nrt=False``):
   otherwise every array taken out of the state's tuples costs two atomic operations per copy
   and per attempt (1.8-2.2x, the same states; ARCHITECTURE.md).
