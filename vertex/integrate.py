@@ -509,13 +509,18 @@ class Stepper:
 
 @dataclass
 class RelaxReport:
-    """Outcome of a relaxation: residual max |F| [gamma h], steps, T1 records, converged flag."""
+    """Outcome of a relaxation: residual max |F| [gamma h], steps, T1 records, converged flag.
+
+    ``abandoned`` is the attempt :func:`relax` did not keep (a staged growth that did not
+    converge, or the one-stage retry that did worse), None when there was one attempt.
+    """
 
     residual: float
     steps: int
     t1_records: list[Any]
     converged: bool
     method: str
+    abandoned: RelaxReport | None = None  # a staged attempt that did not converge (relax)
 
 
 def _minimise(
@@ -648,7 +653,12 @@ def relax(
     ``coarse_tolerance`` with the refractory T1 rule (the paper's chatters under a stiff gas:
     8539 T1s in 60 000 steps at an LB of 60 areas, P0 = 2917 Pa, against 32). The relaxation
     above then follows, with the refractory rule too, and an edge left shorter than epsilon at
-    rest is kept (it flips once it shrinks in the flow). The stages share ``max_steps``.
+    rest is kept (it flips once it shrinks in the flow). The stages share ``max_steps``. When the
+    staged relaxation does not converge, the foam as it was is relaxed again in one stage (as with
+    ``stage_from = inf``, with ``max_steps`` of its own) and the better of the two kept; the
+    report's ``abandoned`` holds the other (an LB of 100 areas in the default 24 x 14 box: staged
+    it stretches across the box's short side onto its own image, one stage relaxes it round;
+    docs/physics-findings.md, item 22).
 
     Parameters
     ----------
@@ -683,35 +693,134 @@ def relax(
         # epsilon at rest (the refractory rule waits for it to shrink, which it never does at
         # equilibrium), and both rules then start the flow from the same relaxed foam.
         t1 = replace(t1, rule="paper")
-    stepper = Stepper(
-        mesh,
-        terms,
-        linear,
-        rule or TimeStepRule(),
-        t1,
-        flow_velocity=0.0 if fixed_vertices.size else None,
-        threads=threads,
-    )
-    free = np.setdiff1d(np.arange(mesh.n_vertices), fixed_vertices)
-    records: list[Any] = []
-    steps = 0
-    residual = np.inf
-    stages: list[np.ndarray] = []
-    if np.isfinite(stage_from):  # else the work arrays stay as they were: the same foam as ever
-        stepper.evaluate(mesh, face_first)
-        stages = growth_stages(mesh.target_area, stepper.work.areas, stage_from, stage_factor)
-    grower = stepper
-    if stages:
-        growth_t1 = None if t1 is None else replace(t1, rule="refractory")
-        grower = Stepper(
+
+    def fresh_stepper(settings: T1Settings | None = t1) -> Stepper:
+        return Stepper(
             mesh,
             terms,
             linear,
             rule or TimeStepRule(),
-            growth_t1,
-            stepper.flow_velocity,
+            settings,
+            flow_velocity=0.0 if fixed_vertices.size else None,
             threads=threads,
         )
+
+    stepper = fresh_stepper()
+    free = np.setdiff1d(np.arange(mesh.n_vertices), fixed_vertices)
+    stages: list[np.ndarray] = []
+    if np.isfinite(stage_from):  # else the work arrays stay as they were: the same foam as ever
+        stepper.evaluate(mesh, face_first)
+        stages = growth_stages(mesh.target_area, stepper.work.areas, stage_from, stage_factor)
+    if not stages:
+        return _relax_attempt(
+            mesh,
+            face_first,
+            stepper,
+            None,
+            [],
+            free,
+            fixed_vertices,
+            tolerance,
+            coarse_tolerance,
+            stage_tolerance,
+            max_steps,
+            t1,
+        )
+    start = _topology_copy(mesh, face_first)
+    grower = fresh_stepper(None if t1 is None else replace(t1, rule="refractory"))
+    staged = _relax_attempt(
+        mesh,
+        face_first,
+        stepper,
+        grower,
+        stages,
+        free,
+        fixed_vertices,
+        tolerance,
+        coarse_tolerance,
+        stage_tolerance,
+        max_steps,
+        t1,
+    )
+    if staged.converged:
+        return staged
+    # The staged path can end where no equilibrium is: in the default 24 x 14 box an LB of 100
+    # areas (30 % of the box) grown in stages stretches along the short side until it meets its
+    # own periodic image through one bubble, whose film between two neighbours then shrinks to
+    # zero under a T1 that must be refused (the LB would touch itself); in one stage the LB grows
+    # round and relaxes (docs/physics-findings.md, item 22). So the foam as it was is relaxed in
+    # one stage, with its own max_steps, as with stage_from = inf, and the better result kept.
+    staged_state = _topology_copy(mesh, face_first)
+    _restore_topology(mesh, face_first, start)
+    single = _relax_attempt(
+        mesh,
+        face_first,
+        fresh_stepper(),
+        None,
+        [],
+        free,
+        fixed_vertices,
+        tolerance,
+        coarse_tolerance,
+        stage_tolerance,
+        max_steps,
+        t1,
+    )
+    abandoned = (
+        f"{len(stages)} growth stages stopped at max |F| = {staged.residual:.3g} gamma h after "
+        f"{staged.steps} steps"
+    )
+    if single.converged or single.residual <= staged.residual:
+        return replace(
+            single, method=f"{single.method} (one stage after {abandoned})", abandoned=staged
+        )
+    _restore_topology(mesh, face_first, staged_state)
+    return replace(staged, method=f"{staged.method} (one stage stopped too)", abandoned=single)
+
+
+_TOPOLOGY = (
+    "positions",
+    "edge_vertices",
+    "edge_shift",
+    "half_edge_face",
+    "half_edge_next",
+    "vertex_half_edges",
+)
+
+
+def _topology_copy(mesh: Mesh, face_first: np.ndarray) -> dict[str, np.ndarray]:
+    state = {name: getattr(mesh, name).copy() for name in _TOPOLOGY}
+    state["face_first"] = face_first.copy()
+    return state
+
+
+def _restore_topology(mesh: Mesh, face_first: np.ndarray, state: dict[str, np.ndarray]) -> None:
+    for name in _TOPOLOGY:  # T1s keep every array's shape (no T2 in a relaxation)
+        getattr(mesh, name)[...] = state[name]
+    face_first[:] = state["face_first"]
+
+
+def _relax_attempt(
+    mesh: Mesh,
+    face_first: np.ndarray,
+    stepper: Stepper,
+    grower: Stepper | None,
+    stages: list[np.ndarray],
+    free: np.ndarray,
+    fixed_vertices: np.ndarray,
+    tolerance: float,
+    coarse_tolerance: float,
+    stage_tolerance: float,
+    max_steps: int,
+    t1: T1Settings | None,
+) -> RelaxReport:
+    """One relaxation of :func:`relax`: the growth ``stages`` (none: one stage) by ``grower``
+    (the refractory T1 rule), then the finish."""
+    records: list[Any] = []
+    steps = 0
+    residual = np.inf
+    if stages:
+        assert grower is not None
         final_target = mesh.target_area.copy()
         try:
             # The final targets too: grown by the paper's rule, the last stage chattered (5672
@@ -734,7 +843,7 @@ def relax(
     # After a staged growth the refractory rule finishes too: the paper's, which flips an edge
     # short at rest, chattered at the end of one (358 T1s in 5000 steps at an LB of 60, an edge
     # whose equilibrium length is below epsilon in both of its topologies).
-    finisher = grower if stages else stepper
+    finisher = grower if stages and grower is not None else stepper
     for _ in range(20):
         done, residual = _dynamics(
             finisher,

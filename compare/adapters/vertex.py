@@ -355,6 +355,12 @@ def _relaxed_mesh(mesh, terms, t1, friction, rule, scene, extra, notes) -> Mesh:
             "t1": sum(not r.refused for r in report.t1_records),
             "method": report.method,
         }
+        if report.abandoned is not None:  # a staged growth that did not converge, and why
+            info["abandoned"] = {
+                "residual_force_gamma_h": float(report.abandoned.residual),
+                "steps": int(report.abandoned.steps),
+                "method": report.abandoned.method,
+            }
         return {name: getattr(mesh, name) for name in _MESH_STATE}, info
 
     arrays, info, source = relaxed_state(key, compute)
