@@ -122,3 +122,64 @@ def test_no_bubble_over_the_ratio_gives_the_one_stage_relaxation_bit_for_bit():
     assert default[3].steps == one[3].steps
     assert np.array_equal(default[0].positions, one[0].positions)
     assert np.array_equal(default[0].edge_vertices, one[0].edge_vertices)
+
+
+def _lb_extent(mesh, lb: int) -> np.ndarray:
+    polygon = bubble_polygons(mesh)[lb]
+    return polygon.max(axis=0) - polygon.min(axis=0)
+
+
+def _crowded(stage_from: float, gas: str, gas_modulus: float, max_steps: int):
+    # An LB of 30 areas in a 12 x 8 honeycomb (box 12.9 x 7.4): 31 % of the box, as an LB of
+    # 100 in the default scene's 24 x 14 box.
+    mesh = honeycomb(12, 8)
+    centre = np.array([p.mean(axis=0) for p in bubble_polygons(mesh)])
+    lb = int(np.argmin(np.linalg.norm(centre - mesh.box / 2, axis=1)))
+    mesh.target_area[lb] = 30.0
+    mesh.large_bubble = lb
+    report = relax(
+        mesh,
+        face_first_half_edges(mesh),
+        (LineTension(1.0), gas_term(gas_modulus, gas)),
+        tolerance=1e-9,
+        max_steps=max_steps,
+        t1=T1Settings(),
+        stage_from=stage_from,
+        stage_factor=1.25,
+    )
+    return mesh, lb, report
+
+
+def test_staged_growth_stretches_a_crowded_lb_across_the_short_side_of_the_box():
+    # Grown in stages, an LB filling 31 % of the box yields the thin layer between it and its
+    # own periodic image across the box's short side (y, 7.4 long): measured extent y / x 1.19
+    # (5.98 / 5.04), against 0.96 (5.41 / 5.62) grown in one stage. In the default 24 x 14 box
+    # at an LB of 100 this went on until the LB spanned the box (13.03 of 13.03) and the last
+    # film between it and its image could not flip (docs/physics-findings.md, item 22). The
+    # bounds 1.1 and 0.1 were set after the measurement, halfway to it.
+    staged = _crowded(2.0, "implicit", GAS_MODULUS, 200_000)
+    one = _crowded(np.inf, "implicit", GAS_MODULUS, 200_000)
+    assert staged[2].converged and one[2].converged
+    width, height = _lb_extent(*staged[:2])
+    assert height / width > 1.1
+    width, height = _lb_extent(*one[:2])
+    assert abs(height / width - 1.0) < 0.1
+
+
+def test_a_staged_growth_that_does_not_converge_falls_back_to_one_stage_bit_for_bit():
+    # With the explicit gas (modulus 126.5, the default scene's P0 = 1000 Pa) the crowded LB
+    # takes 65 632 steps staged and 21 866 in one stage (measured); with 30 000 steps the staged
+    # relaxation stops unconverged and relax must relax the foam as it was in one stage, the
+    # same foam as stage_from = inf gives, and say so.
+    fallback = _crowded(2.0, "explicit", 126.5, 30_000)
+    one = _crowded(np.inf, "explicit", 126.5, 30_000)
+    report = fallback[2]
+    assert one[2].converged and report.converged
+    assert report.abandoned is not None and not report.abandoned.converged
+    assert report.abandoned.steps == 30_000
+    assert "one stage after 15 growth stages" in report.method
+    assert report.steps == one[2].steps
+    assert np.array_equal(fallback[0].positions, one[0].positions)
+    assert np.array_equal(fallback[0].edge_vertices, one[0].edge_vertices)
+    assert np.array_equal(fallback[0].half_edge_next, one[0].half_edge_next)
+    check_topology(fallback[0])
