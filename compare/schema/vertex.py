@@ -46,7 +46,8 @@ VERTEX = {
         "inflated large bubble) is grown in stages during the relaxation, each stage relaxed "
         "before the next, with the refractory T1 rule (vertex.growth); at the default an LB "
         "of up to ~48 areas relaxes in one stage as before (an LB of 60 or 100 did not relax "
-        "in one: physics-findings item 22); 1e6: never staged",
+        "in one: physics-findings item 22); a staged relaxation that does not converge is "
+        "redone in one stage and the better kept; 1e6: never staged",
         role="accuracy",
     ),
     "relax_stage_factor": Key(
