@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test validate mutation lint bench docs clean
+.PHONY: demo test test-hard validate mutation lint bench docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,13 @@ test: $(STAMP)
 	$(BIN)/ruff check --no-cache .
 	$(BIN)/ruff format --check --no-cache .
 	$(BIN)/python -m pytest -q
+
+# The hard-case suite (issue 12) on both cores: pytest-xdist, one worker per core. The larger
+# variants are marked `validate` (`pytest -q -m validate tests/hard`); times in docs/hard-cases.md.
+HARD_TESTS := tests/hard tests/vertex/test_hard_cases.py tests/potts/test_hard_cases.py
+
+test-hard: $(STAMP)
+	$(BIN)/python -m pytest -q -n 2 -m "not validate" $(HARD_TESTS)
 
 # The physics validations at full size: the FOAMFLOW_VALIDATE=full branches of the tests that
 # have one (paper-sized foams, more velocities); CPU time in README.md, section Tests.
