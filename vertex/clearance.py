@@ -67,33 +67,48 @@ def _polygon_clearance2(points, n, best2):
 
 
 @njit(cache=True)
+def unwrap_bubble(edge_vectors, half_edge_next, start, points, halves):
+    """Walk one bubble's cycle from half-edge ``start`` in its unwrapped frame.
+
+    Writes the corners, the first at the origin, into ``points[:n + 1]`` (``(N, 2)``, sqrt(A);
+    row n is the closing point, equal to row 0 up to rounding) and the half-edge leaving each
+    corner into ``halves[:n]``. Returns n, or -1 if the cycle outgrows ``points``.
+    """
+    h = start
+    n = 0
+    x = 0.0
+    y = 0.0
+    while True:
+        if n + 1 >= points.shape[0]:
+            return -1
+        points[n, 0] = x
+        points[n, 1] = y
+        halves[n] = h
+        e = h >> 1
+        if h & 1:
+            x -= edge_vectors[e, 0]
+            y -= edge_vectors[e, 1]
+        else:
+            x += edge_vectors[e, 0]
+            y += edge_vectors[e, 1]
+        n += 1
+        h = half_edge_next[h]
+        if h == start:
+            break
+    points[n, 0] = x
+    points[n, 1] = y
+    return n
+
+
+@njit(cache=True)
 def _faces_clearance2(edge_vectors, half_edge_next, face_first, points, first, stop):
     """Squared clearance of the bubbles first..stop - 1 (-1 if a cycle outgrows ``points``)."""
     best2 = np.inf
+    halves = np.empty(points.shape[0], dtype=np.int64)
     for f in range(first, stop):
-        start = face_first[f]
-        h = start
-        n = 0
-        x = 0.0
-        y = 0.0
-        while True:
-            if n + 1 >= points.shape[0]:
-                return -1.0
-            points[n, 0] = x
-            points[n, 1] = y
-            e = h >> 1
-            if h & 1:
-                x -= edge_vectors[e, 0]
-                y -= edge_vectors[e, 1]
-            else:
-                x += edge_vectors[e, 0]
-                y += edge_vectors[e, 1]
-            n += 1
-            h = half_edge_next[h]
-            if h == start:
-                break
-        points[n, 0] = x  # the closing point (equal to the first up to rounding)
-        points[n, 1] = y
+        n = unwrap_bubble(edge_vectors, half_edge_next, face_first[f], points, halves)
+        if n < 0:
+            return -1.0
         best2 = _polygon_clearance2(points, n, best2)
     return best2
 

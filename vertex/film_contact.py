@@ -60,6 +60,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from .clearance import unwrap_bubble
 from .geometry import face_first_half_edges
 from .mesh import Mesh
 from .step_guard import _point_segment, network_problem
@@ -96,9 +97,10 @@ def contact_kernel(
 ):
     """Vertex-side pairs of each bubble closer than ``distance``, and the clearance.
 
-    Walks every bubble once in its unwrapped frame as :func:`vertex.step_guard.clearance_kernel`
-    does. Pair k is the half-edge ``vertex_half[k]`` leaving the vertex, the side
-    ``side_half[k]`` of the same bubble it is near and their distance ``gap[k]`` [sqrt(A)].
+    Walks every bubble once in its unwrapped frame (:func:`vertex.clearance.unwrap_bubble`, the
+    walk of :func:`vertex.clearance.clearance_kernel`). Pair k is the half-edge
+    ``vertex_half[k]`` leaving the vertex, the side ``side_half[k]`` of the same bubble it is near
+    and their distance ``gap[k]`` [sqrt(A)].
 
     Returns
     -------
@@ -110,28 +112,7 @@ def contact_kernel(
     best = np.inf
     count = 0
     for f in range(face_first.shape[0]):
-        start = face_first[f]
-        h = start
-        n = 0
-        x = 0.0
-        y = 0.0
-        while True:
-            points[n, 0] = x
-            points[n, 1] = y
-            halves[n] = h
-            e = h >> 1
-            if h & 1:
-                x -= edge_vectors[e, 0]
-                y -= edge_vectors[e, 1]
-            else:
-                x += edge_vectors[e, 0]
-                y += edge_vectors[e, 1]
-            n += 1
-            h = half_edge_next[h]
-            if h == start:
-                break
-        points[n, 0] = x
-        points[n, 1] = y
+        n = unwrap_bubble(edge_vectors, half_edge_next, face_first[f], points, halves)
         for i in range(n):
             for j in range(n):
                 if j == i or j == (i + n - 1) % n:
