@@ -5,7 +5,10 @@ One run measures, interleaved, best chunk of several rounds:
 * the attempt rate in cache: boundary attempts/s at 256^2, neighbour order 4, boundary + area +
   drive, connectivity on, T = 1, brick foam of 100-pixel bubbles;
 * ms per MCS on the 1024^2 torus of 100-pixel brick bubbles at order 2 (the same terms), untiled
-  and in 256^2 tiles, against Artistoo's 141 ms per MCS measured on this machine (issue 13);
+  and in 256^2 tiles, against Artistoo's ms per MCS on the same foam (:func:`artistoo_reference`:
+  the figure ``benchmarks/artistoo_reference.js`` measured, given as ``ARTISTOO_MS_PER_MCS`` or
+  as its JSON in ``ARTISTOO_REFERENCE_JSON``, else 141 ms, measured on an Intel Xeon on
+  2026-12-16; the output names which);
 * each of them for the kernel of :data:`BASELINE_COMMIT` too (the package as it was, extracted
   with ``git archive``), so a speed-up is a ratio measured in the same run on the same core;
 * bytes per lattice site: every array the state holds, a buffer shared by views counted once;
@@ -38,6 +41,7 @@ from __future__ import annotations
 
 import importlib
 import io
+import json
 import os
 import subprocess
 import sys
@@ -52,7 +56,9 @@ from numba import njit
 ROOT = Path(__file__).resolve().parents[1]
 # The kernel before issue 13's changes: the baseline every speed here is a ratio against.
 BASELINE_COMMIT = "ec7f731"
-ARTISTOO_MS_PER_MCS = 141.0  # 1024^2 brick foam, order 2 (Moore), measured here (issue 13)
+# Artistoo's CPU ms per MCS, 1024^2 brick foam, order 2 (Moore): the fallback of
+# artistoo_reference, measured on the Intel Xeon machine of 2026-12-16 (issue 13).
+ARTISTOO_MS_PER_MCS = 141.0
 LINE = 64  # bytes per cache line
 
 
@@ -72,6 +78,32 @@ def baseline_package(commit: str = BASELINE_COMMIT):
     (folder / "potts").rename(folder / "potts_baseline")
     sys.path.insert(0, str(folder))
     return importlib.import_module("potts_baseline")
+
+
+def artistoo_reference() -> tuple[float, str]:
+    """Artistoo's ms per MCS on the 1024^2 brick foam at order 2, and where it comes from.
+
+    Returns
+    -------
+    ms_per_mcs : float
+        Process CPU ms per MCS [ms]: ``ARTISTOO_MS_PER_MCS`` if set, else the best chunk
+        (``ms_per_mcs_cpu_best``, as this module's own figures are best chunks) of the JSON of
+        ``benchmarks/artistoo_reference.js`` named by ``ARTISTOO_REFERENCE_JSON``, else
+        :data:`ARTISTOO_MS_PER_MCS` (141 ms, Intel Xeon, 2026-12-16).
+    source : str
+        Which of the three, with the file, date and machine of a JSON.
+    """
+    value = os.environ.get("ARTISTOO_MS_PER_MCS")
+    if value:
+        return float(value), f"ARTISTOO_MS_PER_MCS={value}"
+    file = os.environ.get("ARTISTOO_REFERENCE_JSON")
+    if file:
+        run = json.loads(Path(file).read_text())
+        return float(run["ms_per_mcs_cpu_best"]), (
+            f"{file}: best CPU chunk, {run.get('date')}, {run.get('cpu')}, "
+            f"Artistoo {run.get('artistoo_commit')}"
+        )
+    return ARTISTOO_MS_PER_MCS, "fallback: 141 ms, Intel Xeon, 2026-12-16 (issue 13)"
 
 
 def state_bytes(state) -> int:
@@ -217,7 +249,11 @@ def potts_figures(rounds: int = 5) -> dict:
         figures[label] = _rates(cases, label, figures)
     best = min(figures[k]["ms_per_mcs"] for k in ("1024_order2_untiled", "1024_order2_tiled"))
     figures["ms_per_mcs_1024_order2"] = best
-    figures["vs_artistoo_141_ms"] = ARTISTOO_MS_PER_MCS / best
+    artistoo, source = artistoo_reference()
+    figures["artistoo_ms_per_mcs"] = artistoo
+    figures["artistoo_source"] = source
+    figures["vs_artistoo"] = artistoo / best
+    figures["vs_artistoo_141_ms"] = ARTISTOO_MS_PER_MCS / best  # against the 2026-12-16 figure
     big = cases["new", "1024_order2_untiled"].state
     figures["bytes_per_site"] = state_bytes(big) / big.labels.size
     if baseline is not None:
