@@ -13,7 +13,10 @@ One run measures, interleaved, best chunk of several rounds:
   with ``git archive``), so a speed-up is a ratio measured in the same run on the same core;
 * bytes per lattice site: every array the state holds, a buffer shared by views counted once;
 * the machine: memory bandwidth (a streaming numba read of 512 MB) and latency (a pointer chase
-  through a random cycle, in a 1 MB array, which stays in the core's L2, and in a 512 MB one).
+  through a random cycle in an array of half the core's L2 as sysfs gives it, in a 1 MB one, the
+  size of the in-cache case's data, and in a 512 MB one). On a 2 MiB L2 (the Intel Xeon of the
+  first figures) the 1 MB chase stays in L2; on the AMD EPYC's 512 KiB L2 it runs from L3, and
+  the in-cache case's bound is that of the 1 MB chase either way.
 
 Timing: process CPU time of each chunk (the machine may be shared: wall time would measure the
 other tenants too) and wall time beside it.
@@ -32,9 +35,10 @@ stencil's neighbours, ``r`` its rows):
   the boundary set and positions (2-4 lines), the padded label and the per-bubble sums.
 
 So the lines from memory per attempt on a lattice that does not fit in the cache are
-``3 + q (r - 1) + 6 a`` (the per-bubble arrays, 40 B per bubble, stay in the 2 MB L2 up to
-~50 000 bubbles) and the dependent loads ``2 + q``. The bandwidth bound is bandwidth / (64 B x
-lines), the latency bound 1 / ((2 + q) x latency) (what a loop without look-ahead would reach).
+``3 + q (r - 1) + 6 a`` (the per-bubble arrays, 40 B per bubble, stay in a 2 MiB L2 up to
+~50 000 bubbles, in a 512 KiB one up to ~13 000, and in the 32 MiB L3 beyond) and the dependent
+loads ``2 + q``. The bandwidth bound is bandwidth / (64 B x lines), the latency bound
+1 / ((2 + q) x latency) (what a loop without look-ahead would reach).
 """
 
 from __future__ import annotations
@@ -191,22 +195,34 @@ def _cycle(n: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def machine_limits(rounds: int = 5) -> dict:
-    """Streaming read bandwidth [GB/s] and pointer-chase latency [ns], best of ``rounds``."""
+    """Streaming read bandwidth [GB/s] and pointer-chase latencies [ns], best of ``rounds``.
+
+    ``latency_l2_ns`` in an array of half the core's L2 (``l2_bytes``, from sysfs),
+    ``latency_1mb_ns`` in a 1 MB array (the working set of the in-cache case; in L2 only where
+    the L2 holds 2 MiB), ``latency_memory_ns`` in a 512 MB one (page walks included).
+    """
+    from potts.sweep import l2_cache_bytes
+
+    l2_bytes = l2_cache_bytes()
     values = np.ones(64 * 2**20, dtype=np.int64)  # 512 MB
-    small, large = _cycle(2**17, np.random.default_rng(2)), _cycle(2**26, np.random.default_rng(3))
-    _stream(values[:10]), _chase(small, 10)
-    bandwidth, l2, memory = 0.0, np.inf, np.inf
+    chases = {
+        "latency_l2_ns": _cycle(max(l2_bytes // 16, 1024), np.random.default_rng(1)),
+        "latency_1mb_ns": _cycle(2**17, np.random.default_rng(2)),
+        "latency_memory_ns": _cycle(2**26, np.random.default_rng(3)),
+    }
+    _stream(values[:10]), _chase(chases["latency_1mb_ns"], 10)
+    bandwidth = 0.0
+    best = dict.fromkeys(chases, np.inf)
     steps = 2_000_000
     for _ in range(rounds):
         start = time.process_time()
         _stream(values)
         bandwidth = max(bandwidth, values.nbytes / (time.process_time() - start) / 1e9)
-        for successor, name in ((small, "l2"), (large, "memory")):
+        for name, successor in chases.items():
             start = time.process_time()
             _chase(successor, steps)
-            latency = (time.process_time() - start) / steps * 1e9
-            l2, memory = (min(l2, latency), memory) if name == "l2" else (l2, min(memory, latency))
-    return {"bandwidth_GB_s": bandwidth, "latency_l2_ns": l2, "latency_memory_ns": memory}
+            best[name] = min(best[name], (time.process_time() - start) / steps * 1e9)
+    return {"bandwidth_GB_s": bandwidth, "l2_bytes": l2_bytes} | best
 
 
 def potts_figures(rounds: int = 5) -> dict:
@@ -272,7 +288,7 @@ def _rates(cases: dict, label: str, limits: dict) -> dict:
     lines = 3 + q * (rows - 1) + 6 * a
     chain = 2 + q
     in_cache = label == "in_cache"
-    latency = limits["latency_l2_ns"] if in_cache else limits["latency_memory_ns"]
+    latency = limits["latency_1mb_ns"] if in_cache else limits["latency_memory_ns"]
     rate = 1 / case.cpu
     out = {
         "attempts_per_s": rate,
