@@ -5,10 +5,13 @@ Run from the repository root::
     .venv/bin/python benchmarks/bench_potts_sweep.py          # 256^2, 1024^2, 4096^2
     .venv/bin/python benchmarks/bench_potts_sweep.py --quick  # 256^2 and 1024^2 only
     .venv/bin/python benchmarks/bench_potts_sweep.py --json   # issue 13's figures, as JSON
+    .venv/bin/python benchmarks/bench_potts_sweep.py --json --quick  # threads on 1536^2
 
 ``--json`` prints the figures of :func:`potts_limits.potts_figures` instead (attempts/s in cache,
-ms per MCS at 1024^2 order 2, bytes per site, bandwidth, latency, the fractions of the limits
-and the ratios to the kernel before issue 13): see ``benchmarks/potts_limits.py``.
+ms per MCS at 1024^2 order 2, bytes per site, bandwidth, latency, the fractions of the limits,
+the ratios to the kernel before issue 13, and ``threads``: two threads against one on 3840^2
+with the second core's availability measured in the same rounds; ``--json --quick`` runs that
+on 1536^2): see ``benchmarks/potts_limits.py``.
 
 What is measured
 ----------------
@@ -23,7 +26,8 @@ What is measured
 * the same at 1024^2 and 4096^2 with tiled sweeps (256^2 tiles, 0.25-MCS visits), against
   untiled at the same size and against untiled 256^2, and the cost of the visit length, the
   tiled sweep's accuracy knob (its bias is measured in tests/potts/test_tiles.py); and two
-  threads on the largest lattice that 768-pixel steps fit (tile counts multiples of 3);
+  threads on the largest lattice that 768-pixel steps fit (tile counts multiples of 3; no
+  probe of the second core here: ``--json`` has one);
 * the same lattice with the area and drive terms listed but inert (lambda ~ 0, f = 0: the same
   dynamics) against not listed: what is not listed is not compiled in and costs nothing;
 * the plain-Python reference loop (the same code, ``compiled=False``) on 256^2: the ratio;
@@ -154,7 +158,11 @@ class Case:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="skip the 4096^2 lattice")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="skip the 4096^2 lattice (with --json: the threads on 1536^2, not 3840^2)",
+    )
     parser.add_argument("--rounds", type=int, default=4, help="timed chunks per case")
     parser.add_argument("--json", action="store_true", help="issue 13's figures as JSON")
     args = parser.parse_args()
@@ -163,7 +171,8 @@ def main() -> None:
 
         from potts_limits import potts_figures
 
-        print(json.dumps({"machine": machine(), **potts_figures(max(args.rounds, 5))}, indent=1))
+        figures = potts_figures(max(args.rounds, 5), quick=args.quick)
+        print(json.dumps({"machine": machine(), **figures}, indent=1))
         return
     print(f"machine: {machine()}")
     print(f"python {platform.python_version()}, numpy {np.__version__}")

@@ -11,9 +11,10 @@ linear friction), and the cost of the step guard (the step with it over the step
 interleaved rounds: ``guard cost``; the stepper timed above has no guard).
 
 Two threads (``vertex.threads = 2``) on the largest foam, against one, in interleaved rounds with
-a probe of the second core: a fixed serial numba loop run as two chunks on one and on two threads
-of the same numba pool. The probe's ratio (2 when the second core is free, 1 when it is taken) is
-what the machine allowed in that round; the step's speed-up is given raw and divided by it.
+a probe of the second core (``benchmarks/second_core.py``): a fixed serial numba loop run as two
+chunks on one and on two threads of the same numba pool. The probe's ratio (2 when the second
+core is free, 1 when it is taken) is what the machine allowed in that round; the step's speed-up
+is given raw and divided by it.
 Memory: every array a ``VertexModel`` holds, after some steps, per vertex (and by what each array
 is indexed by), and the bytes numpy allocated while the model was built (tracemalloc).
 
@@ -35,6 +36,7 @@ from datetime import UTC, datetime
 import numba
 import numpy as np
 from numba import njit, prange
+from second_core import on_threads, probe
 
 from compare.foam.hexagonal import hexagonal
 from vertex import GasPressure, LineTension, Mesh, PlateFriction, T1Settings, TimeStepRule
@@ -159,47 +161,17 @@ def time_numpy(mesh: Mesh, steps: int) -> float:
 
 # --------------------------------------------------------------------------------------------
 # vertex.threads against one thread, with the second core's availability in the same rounds
-@njit(cache=True)
-def _spin(n, seed):
-    x = seed
-    for i in range(n):  # a dependent chain: latency-bound, no memory traffic, not foldable
-        x = np.sqrt(x + 1.0 + i * 1e-12)
-    return x
-
-
-@njit(cache=True, parallel=True)
-def _spin_chunks(out, n):
-    for c in prange(out.shape[0]):
-        out[c] = _spin(n, out[c])
-
-
+# (second_core.probe)
 @njit(cache=True, parallel=True)
 def _empty_region(out):
     for c in prange(out.shape[0]):
         out[c] = 1.0
 
 
-def _on_threads(threads: int, function, *args) -> float:
-    """Seconds one call of ``function(*args)`` takes on ``threads`` threads of numba's pool."""
-    previous = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
-        start = time.perf_counter()
-        function(*args)
-        return time.perf_counter() - start
-    finally:
-        numba.set_num_threads(previous)
-
-
-def _probe(threads: int, n: int = 2_000_000) -> float:
-    """Seconds for two chunks of a fixed serial loop (about 40 ms each) on ``threads`` threads."""
-    return _on_threads(threads, _spin_chunks, np.ones(2), n)
-
-
 def _region_latency(threads: int = 2, calls: int = 50) -> float:
     """Median seconds of an empty parallel region: what each of the step's regions adds."""
     out = np.zeros(2)
-    return float(np.median([_on_threads(threads, _empty_region, out) for _ in range(calls)]))
+    return float(np.median([on_threads(threads, _empty_region, out) for _ in range(calls)]))
 
 
 def vertex_threads(mesh: Mesh, steps: int, rounds: int = 7) -> dict:
@@ -222,10 +194,10 @@ def vertex_threads(mesh: Mesh, steps: int, rounds: int = 7) -> dict:
             stepper.kernels = ThreadedKernels(1)
         stepper.step(copy, first, line)  # compile / warm up
         cases[name] = (stepper, copy, first, line)
-    _probe(1), _probe(2), _region_latency()
+    probe(1), probe(2), _region_latency()
     per_round = []
     for _ in range(rounds):
-        row = {"probe_1": _probe(1), "probe_2": _probe(2), "region_2": _region_latency()}
+        row = {"probe_1": probe(1), "probe_2": probe(2), "region_2": _region_latency()}
         for threads, (stepper, copy, first, line) in cases.items():
             start = time.perf_counter()
             for _ in range(steps):

@@ -16,10 +16,15 @@ One run measures, interleaved, best chunk of several rounds:
   through a random cycle in an array of half the core's L2 as sysfs gives it, in a 1 MB one, the
   size of the in-cache case's data, and in a 512 MB one). On a 2 MiB L2 (the Intel Xeon of the
   first figures) the 1 MB chase stays in L2; on the AMD EPYC's 512 KiB L2 it runs from L3, and
-  the in-cache case's bound is that of the 1 MB chase either way.
+  the in-cache case's bound is that of the 1 MB chase either way;
+* two threads against one (:func:`potts_threads`): the tiled 3840^2 brick foam (1536^2 with
+  ``--quick``) on ``potts.threads`` = 1 and 2, interleaved by round with the second core's
+  availability (:func:`second_core.probe`, the vertex benchmark's probe), in wall time, and
+  whether both chains ended in the same state.
 
 Timing: process CPU time of each chunk (the machine may be shared: wall time would measure the
-other tenants too) and wall time beside it.
+other tenants too) and wall time beside it; the threads are timed in wall time (the CPU time of
+two threads is their sum), beside the probe that says what the other tenants left.
 
 Bytes and operations per attempt (the model the fractions use; ``q`` the measured share of
 attempts whose source label differs from the target's, ``a`` the share of copies, ``n`` the
@@ -64,6 +69,11 @@ BASELINE_COMMIT = "ec7f731"
 # artistoo_reference, measured on the Intel Xeon machine of 2026-12-16 (issue 13).
 ARTISTOO_MS_PER_MCS = 141.0
 LINE = 64  # bytes per cache line
+# potts_threads' lattice side [pixel] and chunk [boundary attempts]: the largest multiple of
+# 3 x 256 in 4096 (issue 13's 4096^2), and with --quick the smallest with two tiles of each
+# colour per row (4 tiles of a colour to share).
+THREADS_FULL = (3840, 4_000_000)
+THREADS_QUICK = (1536, 1_000_000)
 
 
 def baseline_package(commit: str = BASELINE_COMMIT):
@@ -129,9 +139,21 @@ def brick_foam(size: int, side: int = 10) -> np.ndarray:
 
 
 class Run:
-    """One sweep (package, size, order, tile) timed in chunks of ``chunk_attempts``."""
+    """One sweep (package, size, order, tile) timed in chunks of ``chunk_attempts``.
 
-    def __init__(self, package, size, order, tile_size=0, chunk_attempts=2_000_000, compiled=True):
+    ``options`` go to the package's ``Sweep`` (``threads=2``: the new package only).
+    """
+
+    def __init__(
+        self,
+        package,
+        size,
+        order,
+        tile_size=0,
+        chunk_attempts=2_000_000,
+        compiled=True,
+        **options,
+    ):
         self.lattice = package.lattice.Lattice(size, size, order, tile_size)
         self.state = package.state.PottsState.from_labels(brick_foam(size), self.lattice)
         target = self.state.area.astype(float)
@@ -145,6 +167,7 @@ class Run:
             ],
             1.0,
             compiled=compiled,
+            **options,
         )
         self.rng = np.random.default_rng(1)
         self.sweep.run(self.state, self.rng, min(chunk_attempts, 20_000) / self.state.n_boundary)
@@ -153,7 +176,8 @@ class Run:
         self.cpu_mcs = self.wall_mcs = np.inf  # best seconds per MCS
         self.attempts = self.copies = 0
 
-    def time_chunk(self) -> None:
+    def time_chunk(self) -> float:
+        """Run one chunk; keep the best seconds per attempt and MCS; return the wall seconds."""
         start_cpu, start_wall = time.process_time(), time.perf_counter()
         start_time = self.state.time
         made, copies = self.sweep.run(self.state, self.rng, self.chunk)
@@ -163,6 +187,7 @@ class Run:
         self.cpu_mcs, self.wall_mcs = min(self.cpu_mcs, cpu / mcs), min(self.wall_mcs, wall / mcs)
         self.attempts += made
         self.copies += copies
+        return wall
 
     def non_null_share(self) -> float:
         """q: the share of attempts whose source differs from the target (mean unlike / 8)."""
@@ -225,8 +250,97 @@ def machine_limits(rounds: int = 5) -> dict:
     return {"bandwidth_GB_s": bandwidth, "l2_bytes": l2_bytes} | best
 
 
-def potts_figures(rounds: int = 5) -> dict:
-    """Every issue-13 figure of the Potts engine from one run (see the module docstring)."""
+def potts_threads(
+    size: int = 3840, rounds: int = 5, chunk_attempts: int = 4_000_000, tile_size: int = 256
+) -> dict:
+    """``potts.threads`` = 2 against 1 on the tiled ``size``^2 brick foam, and the second core.
+
+    Order 4, boundary + area + drive, connectivity on, T = 1, ``tile_size``^2 tiles (the tile
+    counts must be multiples of 3 for the threads to share a colour's tiles). Each round times
+    :func:`second_core.probe` on 1 and 2 threads, then one chunk of ``chunk_attempts`` boundary
+    attempts (the MCS they take at the start) on 1 and on 2 threads, in alternating order. Wall
+    time: the figures are each run's best chunk and median round, the per-round speed-up and
+    availability (median and best round), and whether both chains ended in the same state (they
+    are the same bit for bit on any number of threads).
+
+    Returns
+    -------
+    dict
+        The figures, rates in boundary attempts per second of wall time [1/s]; or
+        ``{"skipped": why}`` when numba's pool has no second thread for the probe.
+    """
+    import numba
+    from second_core import probe
+
+    import potts
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        return {"skipped": "NUMBA_NUM_THREADS < 2: no second thread for the probe"}
+    load_at_start, start = list(os.getloadavg()), time.perf_counter()
+    runs = {n: Run(potts, size, 4, tile_size, chunk_attempts, threads=n) for n in (1, 2)}
+    probe(1), probe(2)  # compile / load
+    in_threads = []
+    per_round = []
+    for round_ in range(rounds):
+        order = (1, 2) if round_ % 2 == 0 else (2, 1)
+        row = {f"probe_{count}": probe(count) for count in order}
+        for count in order:
+            run = runs[count]
+            before = run.attempts
+            row[f"wall_{count}"] = run.time_chunk()
+            row[f"attempts_{count}"] = run.attempts - before
+            in_threads.append(run.sweep.last_run_in_threads == (count > 1))
+        per_round.append(row)
+    rate = {
+        count: np.array([r[f"attempts_{count}"] / r[f"wall_{count}"] for r in per_round])
+        for count in (1, 2)
+    }
+    speedup = rate[2] / rate[1]
+    availability = np.array([r["probe_1"] / r["probe_2"] for r in per_round])
+    one, two = runs[1].state, runs[2].state
+    tiles = size // tile_size
+    return {
+        "lattice": f"{size}^2",
+        "size": size,
+        "tile_size": tile_size,
+        "tiles": tiles * tiles,
+        "tiles_per_colour": (tiles // 3) ** 2,
+        "conditions": (
+            "brick foam of 100-pixel bubbles, order 4, boundary + area + drive, connectivity on, "
+            f"T = 1, {tile_size}^2 tiles, 0.25-MCS visits, {rounds} rounds of one chunk each on "
+            "1 and 2 threads (alternating order) with the second-core probe, wall time"
+        ),
+        "chunk_attempts": int(np.median([r["attempts_1"] for r in per_round])),
+        "chunk_mcs": runs[1].chunk,
+        "rounds": rounds,
+        "load_average_at_start": load_at_start,
+        "attempts_per_s_1_thread_best": float(rate[1].max()),
+        "attempts_per_s_2_threads_best": float(rate[2].max()),
+        "attempts_per_s_1_thread_median_round": float(np.median(rate[1])),
+        "attempts_per_s_2_threads_median_round": float(np.median(rate[2])),
+        "speedup_median_round": float(np.median(speedup)),
+        "speedup_best_round": float(speedup.max()),
+        "speedup_best_chunks": float(rate[2].max() / rate[1].max()),
+        "second_core_availability_median": float(np.median(availability)),
+        "second_core_availability_best": float(availability.max()),
+        "speedup_over_availability_median_round": float(np.median(speedup / availability)),
+        "ran_in_threads_every_chunk": all(in_threads),
+        "same_state_after_all_rounds": bool(
+            one.time == two.time
+            and np.array_equal(one.labels, two.labels)
+            and np.array_equal(one.area, two.area)
+        ),
+        "per_round": per_round,
+        "seconds": time.perf_counter() - start,
+        "load_average_at_end": list(os.getloadavg()),
+    }
+
+
+def potts_figures(rounds: int = 5, quick: bool = False) -> dict:
+    """Every issue-13 figure of the Potts engine from one run (see the module docstring).
+
+    ``quick`` runs the threads on :data:`THREADS_QUICK` instead of :data:`THREADS_FULL`.
+    """
     import potts
 
     baseline = baseline_package()
@@ -276,6 +390,8 @@ def potts_figures(rounds: int = 5) -> dict:
         old = cases["baseline", "1024_order2_untiled"].state
         figures["baseline_bytes_per_site"] = state_bytes(old) / old.labels.size
     figures["attempts_per_s"] = figures["in_cache_256_order4"]["attempts_per_s"]
+    size, chunk = THREADS_QUICK if quick else THREADS_FULL
+    figures["threads"] = potts_threads(size, rounds, chunk)
     return figures
 
 
