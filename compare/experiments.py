@@ -258,6 +258,14 @@ def first_bracket(scene: Scene, model: str) -> tuple[float, float]:
     return guess / 2.0, guess * 2.0
 
 
+# The threshold search steps down no further than the first bracket's lower end / 64 (six
+# halvings): a Potts run is a fixed number of flow lengths, so a run there costs 64 x one at the
+# bracket, and a foam that still migrates at every v0 there (a fluidised one, T = 4) has no
+# threshold worth those runs (docs/physics-findings.md item 27). A constant, not a scene key:
+# a key would change every scene's hash and with it every committed study's cache.
+THRESHOLD_FLOOR_FACTOR = 64.0
+
+
 @kept_pool()  # the batches share one local pool (compare.worker_pool)
 def model_threshold(scene: Scene, model: str, options: SweepOptions) -> MeasuredThreshold:
     """Measure the migration threshold of ``model`` on ``scene`` (:mod:`compare.threshold_search`).
@@ -267,19 +275,24 @@ def model_threshold(scene: Scene, model: str, options: SweepOptions) -> Measured
     velocity is run ``compare.seeds_per_velocity`` times (the ensemble). A vertex scene whose
     foam does not depend on the seed (no ``foam.jitter``, a monodisperse honeycomb) has no
     ensemble: each velocity is run once and the threshold comes from a step in p(v0).
+    The search asks for no v0 below the first bracket's lower end / ``THRESHOLD_FLOOR_FACTOR``
+    (64): when every run migrates down to there, or the fitted threshold lies below it, it
+    reports no threshold and says so (``velocity_floor`` of :func:`measure_threshold`).
     """
     replicas = scene["compare.seeds_per_velocity"]
     if model == "vertex" and not seed_changes_the_foam(scene):
         replicas = 1
     workers = options.workers or 2
+    bracket = first_bracket(scene, model)
     return measure_threshold(
         lambda velocities: classify_each(scene, model, list(velocities), options),
-        first_bracket(scene, model),
+        bracket,
         precision=scene["compare.relative_precision"],
         max_runs=max(scene["compare.max_runs"], 2 * replicas),
         replicas=replicas,
         batch_levels=max(1, min(4, -(-workers // replicas))),
         seed=scene["foam.seed"],
+        velocity_floor=bracket[0] / THRESHOLD_FLOOR_FACTOR,
     )
 
 

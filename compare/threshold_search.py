@@ -9,7 +9,8 @@ spent::
                                replicas=4, batch_levels=2)
 
 How the next velocities are chosen. While no run migrates, the search steps up from the
-largest v0 by factors of ``growth``; while every run migrates, it steps down. Then the profile
+largest v0 by factors of ``growth``; while every run migrates, it steps down, never below
+``velocity_floor`` (see below). Then the profile
 likelihood of the threshold, read as a posterior density exp(l_profile(ln v_th) - l_max), says
 where the threshold can still be; the next ``batch_levels`` velocities are its quantiles at
 (k + 1/2) / batch_levels. For separated runs (a step) the posterior is flat over the gap
@@ -18,6 +19,15 @@ smooth p(v0) it puts the runs around p = 1/2, where a Bernoulli trial carries th
 information about the location (Fisher information phi(z)^2 / [Phi(z) Phi(-z)], largest at
 z = 0). Each velocity is run ``replicas`` times (seeds foam.seed + 0, 1, ...): p(v0) is then
 read off directly at each level in the report.
+
+The velocity floor. A model whose run length is fixed in flow lengths (the Potts model) pays
+~1/v0 for a run, so a foam that migrates at every v0 (a fluidised Potts foam at T = 4,
+docs/physics-findings.md item 27) would send the downward steps to ever slower runs. Levels
+below ``velocity_floor`` are replaced by the floor itself; once the floor has been run and every
+valid run still migrates, or once the fitted threshold lies below the floor, the search stops and
+reports no threshold, with a reason that says so (:attr:`MeasuredThreshold.floor_reason`). The
+posterior quantiles are clipped to the floor as well. A search that neither comes down to the
+floor nor fits a threshold below it runs and reports exactly as without one.
 
 Runs whose summary says ``verdict = "invalid"`` (a broken network, a flux not reached, a foam
 that did not relax) or ``"failed"`` (a worker that died twice) are kept and shown but are no
@@ -76,6 +86,11 @@ class MeasuredThreshold:
         The interval reached the precision within the budget.
     first_bracket : tuple of float
         The velocities the search started from [velocity].
+    velocity_floor : float
+        The lowest v0 the search may ask for, 0 for none [velocity].
+    floor_reason : str
+        Non-empty when the floor decided the outcome: every valid run migrated down to the floor,
+        or the fitted threshold lies below it. No threshold is then reported.
     """
 
     fit: ProbitFit
@@ -83,15 +98,22 @@ class MeasuredThreshold:
     precision: float
     converged: bool
     first_bracket: tuple[float, float]
+    velocity_floor: float = 0.0
+    floor_reason: str = ""
+
+    @property
+    def floor_reached(self) -> bool:
+        """True when the velocity floor stopped the search (see ``floor_reason``)."""
+        return bool(self.floor_reason)
 
     @property
     def measured(self) -> bool:
-        return self.fit.measured
+        return self.fit.measured and not self.floor_reached
 
     @property
     def reason(self) -> str:
         """Why no threshold is reported (empty when it is)."""
-        return self.fit.reason
+        return self.floor_reason or self.fit.reason
 
     @property
     def v_threshold(self) -> float:
@@ -178,6 +200,8 @@ class MeasuredThreshold:
             "monotone": bool(self.monotone),
             "bracket": [_number(lo), _number(hi)],
             "first_bracket": [float(v) for v in self.first_bracket],
+            "velocity_floor": float(self.velocity_floor),
+            "floor_reached": self.floor_reached,
             "n_runs": len(self.runs),
             "invalid_runs": self.invalid_runs,
             "pinned_runs": self.pinned_runs,
@@ -195,30 +219,89 @@ def _number(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _next_levels(fit: ProbitFit, runs: list[RunEvidence], count: int, growth: float) -> list[float]:
+def _next_levels(
+    fit: ProbitFit, runs: list[RunEvidence], count: int, growth: float, floor: float = 0.0
+) -> list[float]:
     """The next velocities: outward steps while one outcome is missing, else posterior
-    quantiles of the threshold."""
+    quantiles of the threshold; none below ``floor`` (0: no floor)."""
     velocities = np.array([run.v0 for run in runs])
     outcomes = np.array([run.migrating for run in runs])
     steps = growth ** np.arange(1, count + 1)
     if not outcomes.any():
         return list(velocities.max() * steps)
     if outcomes.all():
-        return list(velocities.min() / steps)
+        down = [float(v0) for v0 in velocities.min() / steps]
+        if floor <= 0.0:
+            return down
+        # Levels at or below the floor become the floor, once: the batch ends there.
+        out = [v0 for v0 in down if not _at_floor(v0, floor)]
+        return out + [floor] if len(out) < len(down) else out
     centres, posterior = _posterior(velocities, outcomes)
     cumulative = np.cumsum(posterior)
     cumulative /= cumulative[-1]
     quantiles = (np.arange(count) + 0.5) / count
     chosen = np.exp(np.interp(quantiles, cumulative, centres))
+    clipped = chosen < floor
+    chosen = np.where(clipped, floor, chosen)
     # Never ask for a velocity already run to 0.2 % (it would not move the interval more than
     # a new level next to it), and never two equal ones in one batch.
     out: list[float] = []
-    for v0 in chosen:
+    for v0, at_floor in zip(chosen, clipped, strict=True):
         candidates = np.concatenate([velocities, np.array(out)]) if out else velocities
         if np.min(np.abs(np.log(candidates / v0))) < 2e-3:
             v0 *= 1.01
+        if at_floor and any(math.isclose(v0, v, rel_tol=1e-9) for v in out):
+            continue  # quantiles clipped to the floor: one level there, not several
         out.append(float(v0))
     return out
+
+
+def _at_floor(v0: float, floor: float) -> bool:
+    """v0 at or below the floor (to rounding)."""
+    return floor > 0.0 and v0 <= floor * (1.0 + 1e-9)
+
+
+def _floor_reason(
+    fit: ProbitFit, runs: list[RunEvidence], floor: float, first_low: float, final: bool
+) -> str:
+    """Why the floor decides the outcome, or "" while it does not.
+
+    The search stops once a run at the floor has been made and either every valid run migrates
+    or the fitted threshold lies below the floor (a probit through a few plug runs at the floor
+    extrapolates there). In the ``final`` fit a threshold below the floor is not reported even
+    when the budget ended before the floor was run: a velocity curve anchored on it would ask
+    for the runs the floor is there to avoid.
+    """
+    if floor <= 0.0:
+        return ""
+    valid = [run for run in runs if is_valid(run)]
+    floor_run = any(_at_floor(run.v0, floor) for run in runs)
+    factor = first_low / floor
+    where = (
+        f"the floor v0 = {floor:.4g} (1/{factor:.3g} of the first bracket's lower end "
+        f"{first_low:.4g})"
+    )
+    cost = (
+        f"where a run costs more than {factor:.3g} times one at the bracket (for a model whose "
+        "run length is fixed in flow lengths)"
+    )
+    if valid and all(run.migrating for run in valid):
+        if not floor_run:
+            return ""
+        lowest = min(run.v0 for run in valid)
+        invalid = "" if _at_floor(lowest, floor) else "; the runs at the floor were invalid"
+        return (
+            f"every run migrated (v0 from {lowest:.4g} to {max(r.v0 for r in valid):.4g}) down "
+            f"to {where}{invalid}: a threshold, if any, lies below it, {cost}"
+        )
+    below = math.isfinite(fit.v_threshold) and fit.v_threshold < floor
+    if below and (floor_run or final):
+        extra = f"; {fit.reason}" if fit.reason else ""
+        return (
+            f"the fitted threshold v_th = {fit.v_threshold:.4g} lies below {where}, {cost}: "
+            f"not measured{extra}"
+        )
+    return ""
 
 
 def _posterior(velocities: np.ndarray, outcomes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -242,6 +325,7 @@ def measure_threshold(
     batch_levels: int = 2,
     growth: float = 2.0,
     seed: int = 0,
+    velocity_floor: float = 0.0,
 ) -> MeasuredThreshold:
     """Measure p(v0) = 1/2 with a 95 % interval, choosing each batch of runs adaptively.
 
@@ -266,6 +350,10 @@ def measure_threshold(
         Step factor while one outcome is missing, > 1.
     seed : int
         Seed of the goodness-of-fit bootstrap.
+    velocity_floor : float
+        The lowest v0 asked for [velocity], 0 <= floor < lo; 0: no floor. Downward steps stop
+        there: once the floor has been run and every valid run migrates, or the fitted
+        threshold lies below the floor, the search ends with no threshold and says why.
 
     Returns
     -------
@@ -274,7 +362,8 @@ def measure_threshold(
     Raises
     ------
     ValueError
-        For a bracket that is not 0 < lo < hi, or non-positive precision, budget or counts.
+        For a bracket that is not 0 < lo < hi, non-positive precision, budget or counts, or a
+        velocity floor outside 0 <= floor < lo.
     """
     lo, hi = (float(first_bracket[0]), float(first_bracket[1]))
     if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
@@ -293,6 +382,12 @@ def measure_threshold(
         )
     if not (math.isfinite(growth) and growth > 1.0):
         raise ValueError(f"growth = {growth!r} is not allowed: expected a number > 1")
+    floor = float(velocity_floor)
+    if not (math.isfinite(floor) and 0.0 <= floor < lo):
+        raise ValueError(
+            f"velocity_floor = {velocity_floor!r} is not allowed: expected 0 (no floor) or a "
+            f"number with 0 < floor < the first bracket's lower end {lo!r}"
+        )
     runs: list[RunEvidence] = []
 
     def run(velocities: list[float]) -> None:
@@ -313,18 +408,26 @@ def measure_threshold(
         fit = _fit(valid, bootstrap=0, seed=seed)
         done = fit.measured and fit.relative_half_width < precision
         levels = min(batch_levels, (max_runs - len(runs)) // replicas)
-        if done or levels <= 0:
+        if done or levels <= 0 or _floor_reason(fit, runs, floor, lo, final=False):
             break
         if not valid:  # every run so far invalid: no evidence to steer by
             break
-        run(_next_levels(fit, valid, levels, growth))
+        asked = _next_levels(fit, valid, levels, growth, floor)
+        if not asked:
+            break
+        run(asked)
     final = _fit([r for r in runs if is_valid(r)], bootstrap=300, seed=seed)
+    floor_reason = _floor_reason(final, runs, floor, lo, final=True)
     return MeasuredThreshold(
         fit=final,
         runs=tuple(runs),
         precision=float(precision),
-        converged=bool(final.measured and final.relative_half_width < precision),
+        converged=bool(
+            final.measured and not floor_reason and final.relative_half_width < precision
+        ),
         first_bracket=(lo, hi),
+        velocity_floor=floor,
+        floor_reason=floor_reason,
     )
 
 
