@@ -32,7 +32,8 @@ test-hard: $(STAMP)
 # The physics validations at full size: the FOAMFLOW_VALIDATE=full branches of the tests that
 # have one (paper-sized foams, more velocities); CPU time in README.md, section Tests.
 VALIDATE_TESTS := tests/vertex/test_threshold_validation.py tests/potts/test_flow.py \
-	tests/compare/test_velocity_laws.py tests/compare/test_threshold_regression.py
+	tests/compare/test_velocity_laws.py tests/compare/test_threshold_regression.py \
+	tests/compare/test_potts_resolution.py
 
 validate: $(STAMP)
 	FOAMFLOW_VALIDATE=full $(BIN)/python -m pytest -q -m validate $(VALIDATE_TESTS)

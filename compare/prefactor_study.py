@@ -50,11 +50,14 @@ __all__ = [
     "PrefactorKnob",
     "PrefactorLadder",
     "PrefactorStudy",
+    "base_velocity_scale",
     "check_prefactor_scene",
     "dependence",
     "parse_prefactor_knob",
     "prefactor_study",
     "reduced_threshold",
+    "search_scene",
+    "setting_scene",
 ]
 
 Z_95 = 1.959963984540054
@@ -327,8 +330,55 @@ class PrefactorStudy:
     wall_seconds: float = 0.0
 
 
+def setting_scene(scene: Scene, knob: PrefactorKnob, setting: float) -> Scene:
+    """The scene one ladder setting is measured on: ``scene`` with the knob's key set.
+
+    Parameters
+    ----------
+    scene : Scene
+        The study's scene (its overrides included).
+    knob : PrefactorKnob
+    setting : float
+        The knob's value (absolute, in the key's own unit).
+    """
+    return scene.with_overrides([f"{knob.name}={setting!r}"])
+
+
+def search_scene(scene: Scene, v_star: float, base_scale: float) -> Scene:
+    """The scene the threshold search of one setting runs on (where its bracket starts).
+
+    With ``compare.first_bracket = "scene"`` and both velocity scales measured,
+    ``compare.potts_bracket`` is multiplied by ``v_star / base_scale``; otherwise ``scene`` is
+    returned unchanged.
+
+    Parameters
+    ----------
+    scene : Scene
+        A setting's scene (:func:`setting_scene`).
+    v_star : float
+        V* of that scene [pixel/MCS]; NaN when not measured.
+    base_scale : float
+        V* of the scene the bracket was chosen for [pixel/MCS]; NaN for none.
+    """
+    if scene["compare.first_bracket"] == "scene" and v_star > 0 and base_scale > 0:
+        low, high = (v * v_star / base_scale for v in scene["compare.potts_bracket"])
+        return scene.with_overrides([f"compare.potts_bracket=[{low!r}, {high!r}]"])
+    return scene
+
+
+def base_velocity_scale(scene: Scene) -> VelocityScale | None:
+    """V* of the study's own scene, which the bracket is scaled from, or None.
+
+    Measured only with ``compare.first_bracket = "scene"`` (:func:`search_scene`); a few CPU
+    seconds with the jitter calibration, 13 with the shear wave on the quick foam (64 pixels).
+    """
+    if scene["compare.first_bracket"] != "scene":
+        return None
+    return calibrated_velocity_scale(scene, "potts")
+
+
 def measure_setting(
-    scene: Scene, options: SweepOptions, base_scale: float = math.nan
+    scene: Scene, options: SweepOptions, base_scale: float = math.nan, curve: bool = True
 ) -> dict[str, Any]:
     """V*, v_th (95 %), u_th and c of eq anal_approx on one scene, or why each is missing.
 
@@ -336,6 +386,8 @@ def measure_setting(
     was chosen for), the search starts from ``compare.potts_bracket`` times V* / base_scale:
     where u_th would not change, v_th moves with V* (pixels per bubble change the length
     unit). Only the start moves; the search widens the bracket when the threshold is outside.
+    With ``curve = False`` the velocity curve is not run and the prefactor is left missing
+    (V*, v_th and u_th only: a test of the thresholds at a fraction of the cost).
 
     Returns
     -------
@@ -352,9 +404,7 @@ def measure_setting(
     except RuntimeError as error:  # the excess never fell to 1/e: no V*
         scale = VelocityScale(math.nan, math.nan, math.nan, math.nan, (), math.nan, 0.0)
         notes.append(f"no V*: {error}")
-    if scene["compare.first_bracket"] == "scene" and scale.velocity > 0 and base_scale > 0:
-        low, high = (v * scale.velocity / base_scale for v in scene["compare.potts_bracket"])
-        scene = scene.with_overrides([f"compare.potts_bracket=[{low!r}, {high!r}]"])
+    scene = search_scene(scene, scale.velocity, base_scale)
     threshold = model_threshold(scene, "potts", options)
     lo, hi = threshold.interval if threshold.measured else (math.nan, math.nan)
     if not threshold.measured:
@@ -376,7 +426,9 @@ def measure_setting(
         "curve_seconds": 0.0,
         "runs": len(threshold.runs),
     }
-    if threshold.measured:
+    if threshold.measured and not curve:
+        notes.append("no prefactor: not asked (curve=False)")
+    elif threshold.measured:
         # The law's v_th is the threshold: a curve anchored anywhere else (foam compare's
         # fallback, e.g. the lowest v0 where every run migrated) has no c to measure.
         velocities = [threshold.v_threshold * f for f in scene["compare.velocity_factors"]]
@@ -405,14 +457,14 @@ def prefactor_study(
     start = time.perf_counter()
     measured: dict[str, dict[str, Any]] = {}
     base, base_seconds = math.nan, 0.0
-    if scene["compare.first_bracket"] == "scene":
-        own = calibrated_velocity_scale(scene, "potts")  # jitter: a few CPU seconds
+    own = base_velocity_scale(scene)
+    if own is not None:
         base, base_seconds = own.velocity, own.cpu_seconds
     ladders = []
     for knob, settings in knobs:
         ladder = PrefactorLadder(knob, list(settings), knob.reference_index(scene, settings))
         for setting in settings:
-            sized = scene.with_overrides([f"{knob.name}={setting!r}"])
+            sized = setting_scene(scene, knob, setting)
             key = sized.content_hash()
             if key not in measured:
                 measured[key] = measure_setting(sized, options, base)
