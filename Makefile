@@ -17,10 +17,12 @@ $(STAMP): $(BIN)/python pyproject.toml
 demo: $(STAMP)
 	$(BIN)/foam compare default --out results/demo --force
 
+# The whole suite on two workers (pytest-xdist, in the test extra): 7 min 06 s on the 2-core AMD
+# VM on 2026-12-22, against 13 min 04 s in one process (README.md, section Tests).
 test: $(STAMP)
 	$(BIN)/ruff check --no-cache .
 	$(BIN)/ruff format --check --no-cache .
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2
 
 # The hard-case suite (issue 12) on both cores: pytest-xdist, one worker per core. The larger
 # variants are marked `validate` (`pytest -q -m validate tests/hard`); times in docs/hard-cases.md.
