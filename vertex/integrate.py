@@ -711,13 +711,14 @@ def relax(
     if np.isfinite(stage_from):  # else the work arrays stay as they were: the same foam as ever
         stepper.evaluate(mesh, face_first)
         stages = growth_stages(mesh.target_area, stepper.work.areas, stage_from, stage_factor)
-    if not stages:
+
+    def attempt(attempt_stepper: Stepper, grower: Stepper | None, stage_list: list) -> RelaxReport:
         return _relax_attempt(
             mesh,
             face_first,
-            stepper,
-            None,
-            [],
+            attempt_stepper,
+            grower,
+            stage_list,
             free,
             fixed_vertices,
             tolerance,
@@ -726,22 +727,12 @@ def relax(
             max_steps,
             t1,
         )
+
+    if not stages:
+        return attempt(stepper, None, [])
     start = _topology_copy(mesh, face_first)
     grower = fresh_stepper(None if t1 is None else replace(t1, rule="refractory"))
-    staged = _relax_attempt(
-        mesh,
-        face_first,
-        stepper,
-        grower,
-        stages,
-        free,
-        fixed_vertices,
-        tolerance,
-        coarse_tolerance,
-        stage_tolerance,
-        max_steps,
-        t1,
-    )
+    staged = attempt(stepper, grower, stages)
     if staged.converged:
         return staged
     # The staged path can end where no equilibrium is: in the default 24 x 14 box an LB of 100
@@ -752,20 +743,7 @@ def relax(
     # one stage, with its own max_steps, as with stage_from = inf, and the better result kept.
     staged_state = _topology_copy(mesh, face_first)
     _restore_topology(mesh, face_first, start)
-    single = _relax_attempt(
-        mesh,
-        face_first,
-        fresh_stepper(),
-        None,
-        [],
-        free,
-        fixed_vertices,
-        tolerance,
-        coarse_tolerance,
-        stage_tolerance,
-        max_steps,
-        t1,
-    )
+    single = attempt(fresh_stepper(), None, [])
     abandoned = (
         f"{len(stages)} growth stages stopped at max |F| = {staged.residual:.3g} gamma h after "
         f"{staged.steps} steps"

@@ -54,20 +54,7 @@ def jitter_vertices(net: FoamNetwork, amplitude: float, seed: int) -> FoamNetwor
     radius = amplitude * np.sqrt(rng.random(count))
     angle = 2.0 * np.pi * rng.random(count)
     moved = net.positions + np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
-    image = np.floor(moved / net.box).astype(np.int64)
-    tail, head = net.edge_vertices[:, 0], net.edge_vertices[:, 1]
-    out = FoamNetwork(
-        box=net.box.copy(),
-        positions=moved - image * net.box,
-        edge_vertices=net.edge_vertices.copy(),
-        edge_shift=net.edge_shift + image[head] - image[tail],
-        half_edge_face=net.half_edge_face.copy(),
-        half_edge_next=net.half_edge_next.copy(),
-        target_area=net.target_area.copy(),
-        large_bubble=net.large_bubble,
-        seed=net.seed,
-        meta={**net.meta, "jitter": amplitude},
-    )
+    out = net.with_moved_vertices(moved, {"jitter": amplitude})
     if np.any(out.areas() <= 0.0):
         raise ValueError(
             f"foam.jitter = {amplitude!r} turns a bubble inside out: expected an amplitude well "

@@ -141,6 +141,25 @@ class FoamNetwork:
         """Length of every edge, shape (E,) [sqrt(A)]."""
         return np.hypot(*self.half_edge_vector()[0::2].T)
 
+    def with_moved_vertices(self, moved: np.ndarray, meta: dict) -> FoamNetwork:
+        """A copy with the vertices at ``moved`` (``(V, 2)``, unwrapped, box units as
+        ``positions``), wrapped back into the box with each edge's image offset kept true, and
+        ``meta`` merged into the metadata. The caller checks the areas it needs positive."""
+        image = np.floor(moved / self.box).astype(np.int64)
+        tail, head = self.edge_vertices[:, 0], self.edge_vertices[:, 1]
+        return FoamNetwork(
+            box=self.box.copy(),
+            positions=moved - image * self.box,
+            edge_vertices=self.edge_vertices.copy(),
+            edge_shift=self.edge_shift + image[head] - image[tail],
+            half_edge_face=self.half_edge_face.copy(),
+            half_edge_next=self.half_edge_next.copy(),
+            target_area=self.target_area.copy(),
+            large_bubble=self.large_bubble,
+            seed=self.seed,
+            meta={**self.meta, **meta},
+        )
+
     def bubble_neighbours(self) -> np.ndarray:
         """The two bubbles on either side of every edge, shape (E, 2): left of 2e, left of 2e+1."""
         return self.half_edge_face.reshape(-1, 2)

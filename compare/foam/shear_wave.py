@@ -62,20 +62,7 @@ def shear_wave(net: FoamNetwork, amplitude: float, periods: int) -> FoamNetwork:
         return net
     moved = net.positions.copy()
     moved[:, 0] += amplitude * wave_shape(moved[:, 1], float(net.box[1]), int(periods))
-    image = np.floor(moved / net.box).astype(np.int64)
-    tail, head = net.edge_vertices[:, 0], net.edge_vertices[:, 1]
-    out = FoamNetwork(
-        box=net.box.copy(),
-        positions=moved - image * net.box,
-        edge_vertices=net.edge_vertices.copy(),
-        edge_shift=net.edge_shift + image[head] - image[tail],
-        half_edge_face=net.half_edge_face.copy(),
-        half_edge_next=net.half_edge_next.copy(),
-        target_area=net.target_area.copy(),
-        large_bubble=net.large_bubble,
-        seed=net.seed,
-        meta={**net.meta, "shear_wave": [amplitude, int(periods)]},
-    )
+    out = net.with_moved_vertices(moved, {"shear_wave": [amplitude, int(periods)]})
     if np.any(out.areas() <= 0.0):
         raise ValueError(
             f"foam.shear_wave = {amplitude!r} turns a bubble inside out: expected an amplitude "
