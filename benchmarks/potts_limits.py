@@ -109,15 +109,34 @@ def artistoo_reference() -> tuple[float, str]:
     """
     value = os.environ.get("ARTISTOO_MS_PER_MCS")
     if value:
-        return float(value), f"ARTISTOO_MS_PER_MCS={value}"
+        ms = _positive_ms(value, f"ARTISTOO_MS_PER_MCS = {value!r}")
+        return ms, f"ARTISTOO_MS_PER_MCS={value}"
     file = os.environ.get("ARTISTOO_REFERENCE_JSON")
     if file:
-        run = json.loads(Path(file).read_text())
-        return float(run["ms_per_mcs_cpu_best"]), (
+        try:
+            run = json.loads(Path(file).read_text())
+            best = run["ms_per_mcs_cpu_best"]
+        except (OSError, ValueError, KeyError, TypeError) as error:
+            raise SystemExit(
+                f"ARTISTOO_REFERENCE_JSON = {file!r} is not allowed: expected a readable JSON "
+                f"written by benchmarks/artistoo_reference.js, with ms_per_mcs_cpu_best ({error})"
+            ) from None
+        return _positive_ms(best, f"ms_per_mcs_cpu_best = {best!r} in {file}"), (
             f"{file}: best CPU chunk, {run.get('date')}, {run.get('cpu')}, "
             f"Artistoo {run.get('artistoo_commit')}"
         )
     return ARTISTOO_MS_PER_MCS, "fallback: 141 ms, Intel Xeon, 2026-12-16 (issue 13)"
+
+
+def _positive_ms(value: object, what: str) -> float:
+    """``value`` as a finite positive number of ms, or exit naming ``what``."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = float("nan")
+    if not (np.isfinite(number) and number > 0.0):
+        raise SystemExit(f"{what} is not allowed: expected a finite number of ms > 0")
+    return number
 
 
 def state_bytes(state) -> int:
