@@ -114,6 +114,12 @@ def validity(model_run: ModelRun, stats: WindowStats) -> tuple[str, str]:
             f"{relax.get('residual_force_gamma_h', float('nan')):.3g} gamma h after "
             f"{relax.get('steps')} steps): the run does not start from the scene's foam"
         )
+    if isinstance(relax, dict) and relax.get("degenerate_film"):
+        return "invalid", (
+            f"the foam did not relax before the flow: a film was squeezed to "
+            f"{relax.get('shortest_film', float('nan')):.3g} sqrt(A) without its T1 "
+            f"({relax.get('method')}), a four-fold vertex the flow's time step cannot pass"
+        )
     reach = extra.get("lb_reaches_line_at")
     if reach is not None and (model_run.window_end is None or model_run.window_end >= reach):
         return "invalid", (

@@ -71,6 +71,8 @@ __all__ = [
 ]
 
 EMPTY = np.zeros(0, dtype=np.int64)
+# A relaxed film shorter than this [sqrt(A)] is a point (item 29): the relaxation did not converge.
+DEGENERATE_FILM = 1e-6
 IMPLICIT_COARSE_TOLERANCE = 1e-5  # relax's dynamics stage with an implicit gas [gamma h]
 
 
@@ -521,6 +523,7 @@ class RelaxReport:
     converged: bool
     method: str
     abandoned: RelaxReport | None = None  # a staged attempt that did not converge (relax)
+    shortest_film: float = np.inf  # [sqrt(A)]; below DEGENERATE_FILM the foam is not relaxed
 
 
 def _minimise(
@@ -839,14 +842,17 @@ def _relax_attempt(
         residual = _polish(mesh, face_first, finisher, free, tolerance)
         if t1 is None or stages or np.min(finisher.work.edge_lengths) >= t1.epsilon:
             break
-    return RelaxReport(
-        residual,
-        steps,
-        records,
-        bool(residual < tolerance),
-        (f"{len(stages)} growth stages + " if stages else "")
-        + "linear-friction dynamics + L-BFGS + Newton-Krylov",
+    method = (f"{len(stages)} growth stages + " if stages else "") + (
+        "linear-friction dynamics + L-BFGS + Newton-Krylov"
     )
+    shortest = float(np.min(finisher.work.edge_lengths))
+    if shortest < DEGENERATE_FILM:
+        # The fixed-topology polish squeezes a film whose T1 the dynamics could not do (refused,
+        # or no steps left) to a point: a four-fold vertex, not a foam; the flow would start with
+        # dt bound to ~1e-11 by that film's stiffness (docs/physics-findings.md item 29).
+        method += f" (a film squeezed to {shortest:.3g} sqrt(A): its T1 was not done)"
+    converged = bool(residual < tolerance and shortest >= DEGENERATE_FILM)
+    return RelaxReport(residual, steps, records, converged, method, shortest_film=shortest)
 
 
 def _polish(

@@ -30,7 +30,16 @@ from .measure import Sampler
 from .mesh import Mesh
 from .step_guard import DEFAULT_HALVINGS, StepGuard
 
-__all__ = ["VertexState", "VertexResult", "VertexModel"]
+__all__ = ["VertexState", "VertexResult", "VertexModel", "STALL_CHECK_STEPS", "MAX_PROJECTED_STEPS"]
+
+# A run whose time step collapses never ends: a film squeezed to ~1e-10 sqrt(A) whose T1 is
+# refused ("would cross") binds dt through its stiffness (2 gamma h / l) to ~1e-11, where 10 flow
+# lengths are 1e12 steps (a Voronoi foam's LB of 12 areas, docs/physics-findings.md item 29).
+# Every STALL_CHECK_STEPS steps the run projects its remaining steps from their mean dt and ends,
+# invalid and named, above MAX_PROJECTED_STEPS (days of CPU; a healthy run projects ~1e3-1e5).
+# Constants, not scene keys: the trajectory of a run that does not stall is unchanged.
+STALL_CHECK_STEPS = 10_000
+MAX_PROJECTED_STEPS = 1.0e8
 
 
 @dataclass
@@ -476,6 +485,7 @@ class VertexModel:
             self._plan = plan
         start, times, sampler = plan["start"], plan["times"], plan["sampler"]
         next_sample = plan["next_sample"]
+        stall_check_time = state.time
         while next_sample < n_samples:
             info = stepper.step(self.mesh, state.face_first, state.line_vertices)
             state.rejected_steps += info.halvings + (info.failure is not None)
@@ -485,6 +495,10 @@ class VertexModel:
                 break
             state.time += info.dt
             state.steps += 1
+            if state.steps % STALL_CHECK_STEPS == 0:
+                if self._stalled(state.time - stall_check_time, float(times[-1]), info):
+                    break
+                stall_check_time = state.time
             state.dt_min = min(state.dt_min, info.dt)
             state.dt_max = max(state.dt_max, info.dt)
             state.dt_sum += info.dt
@@ -664,6 +678,28 @@ class VertexModel:
             "dt_floor": info.dt,
             "halvings": info.halvings,
         }
+
+    def _stalled(self, advanced: float, end_time: float, info: Any) -> bool:
+        """Whether the last :data:`STALL_CHECK_STEPS` steps, which advanced the run by
+        ``advanced`` [reduced time], project more than :data:`MAX_PROJECTED_STEPS` to
+        ``end_time``; if so the run ends here as invalid, with the shortest film named."""
+        state = self.state
+        mean_dt = advanced / STALL_CHECK_STEPS
+        remaining = end_time - state.time
+        if not remaining > 0 or (mean_dt > 0 and remaining / mean_dt <= MAX_PROJECTED_STEPS):
+            return False
+        lengths = self.stepper.work.edge_lengths
+        film = int(np.argmin(lengths))
+        refused = [r for r in (info.t1_records or []) if getattr(r, "refused", False)]
+        why = f"; its T1 refused: {refused[0].reason}" if refused else ""
+        self.invalid_time = state.time
+        self.invalid_reason = (
+            f"the time step collapsed: the last {STALL_CHECK_STEPS} steps averaged dt = "
+            f"{mean_dt:.3g}, {remaining / max(mean_dt, 1e-300):.3g} steps to the run's end (more "
+            f"than {MAX_PROJECTED_STEPS:.0e}); the shortest film, {film}, is "
+            f"{float(lengths[film]):.3g} sqrt(A) long{why}"
+        )
+        return True
 
     def _broken_network(self) -> str:
         """Why the network is no longer a valid foam (crossing films, ...), or ''."""

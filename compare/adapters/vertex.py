@@ -30,6 +30,7 @@ from vertex.flip_backs import FLIP_BACK_WINDOW, find_flip_backs, most_flips_of_o
 from vertex.flow import line_mean_x
 from vertex.geometry import bubble_polygons, face_first_half_edges, half_edge_vectors
 from vertex.implicit_gas import gas_term
+from vertex.integrate import DEGENERATE_FILM
 
 from ..analysis import net_t1s
 from ..foam.network import FoamNetwork
@@ -354,6 +355,8 @@ def _relaxed_mesh(mesh, terms, t1, friction, rule, scene, extra, notes) -> Mesh:
             "steps": int(report.steps),
             "t1": sum(not r.refused for r in report.t1_records),
             "method": report.method,
+            "shortest_film": float(report.shortest_film),
+            "degenerate_film": bool(report.shortest_film < DEGENERATE_FILM),
         }
         if report.abandoned is not None:  # a staged growth that did not converge, and why
             info["abandoned"] = {
