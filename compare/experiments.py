@@ -157,7 +157,10 @@ def classify(
         seeds = 1
     repeated = [v0 for v0 in velocities for _ in range(seeds)]
     specs = [RunSpec(s, model) for s in ensemble_scenes(scene, model, repeated)]
-    evidence = [_evidence(summary) for summary in options.run(specs)]
+    # A run that failed (twice) is no evidence, as in a threshold search: majority leaves it
+    # out, and one crashed seed no longer stops a whole study (docs/physics-findings.md 29).
+    summaries = options.run(specs, on_failure="report")
+    evidence = [_evidence(summary, v0) for summary, v0 in zip(summaries, repeated, strict=True)]
     if seeds == 1:
         return evidence
     return [majority(evidence[i * seeds : (i + 1) * seeds]) for i in range(len(velocities))]
@@ -319,8 +322,8 @@ def velocity_curve(
             "lb_relative_velocity": [e.lb_relative_velocity for e in evidence],
             "stderr": [e.stderr for e in evidence],
             "migrating": [e.migrating for e in evidence],
-            "t1_lb_in_window": [e.details["t1_lb_in_window"] for e in evidence],
-            "wall_seconds": [e.details["wall_seconds"] for e in evidence],
+            "t1_lb_in_window": [e.details.get("t1_lb_in_window", 0) for e in evidence],
+            "wall_seconds": [e.details.get("wall_seconds", 0.0) for e in evidence],
         }
     )
 

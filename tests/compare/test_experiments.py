@@ -153,3 +153,52 @@ def test_size_scan_reuses_the_threshold_already_measured_for_the_scenes_own_lb(m
     assert set(calls) == {6.0}
     assert table["reused"].tolist() == [False, True]
     assert table.loc[1, "v_threshold"] == own.v_threshold
+
+
+class _CannedRuns(SweepOptions):
+    """Summaries instead of runs: seed 2 of every v0 fails (a worker died twice, or the run
+    raised: the time step collapsed, docs/physics-findings.md item 29)."""
+
+    def run(self, specs, on_failure="raise"):
+        self.on_failure = on_failure
+        out = []
+        for spec in specs:
+            seed, v0 = spec.scene["foam.seed"], spec.scene["effects.flow.velocity"]
+            if seed == 2:
+                out.append(
+                    {
+                        "verdict": "failed",
+                        "failed": True,
+                        "migrating": False,
+                        "invalid_reason": "RunStoppedError: the time step collapsed",
+                    }
+                )
+                continue
+            relative = 0.1 * seed  # seeds 1, 3, 4: 0.1, 0.3, 0.4
+            out.append(
+                {
+                    "v0": v0,
+                    "seed": seed,
+                    "migrating": True,
+                    "verdict": "migrating",
+                    "lb_relative_velocity": relative,
+                    "lb_relative_velocity_stderr": 0.01,
+                    "t1_lb_in_window": 3,
+                    "wall_seconds": 2.0,
+                }
+            )
+        return out
+
+
+def test_a_failed_run_leaves_the_velocity_curve_and_does_not_stop_it():
+    """Before, the curve's runs were made with on_failure = "raise": one crashed seed of eight
+    stopped a whole size study. Now the failed seed is no evidence and the others are averaged."""
+    scene = load_scene("quick", ["compare.seeds_per_velocity=4", "foam.jitter=0.05"])
+    options = _CannedRuns(workers=1)
+    curve = experiments.velocity_curve(scene, "vertex", [0.05, 0.1], options)
+    assert options.on_failure == "report"
+    valid = np.array([0.1, 0.3, 0.4])
+    assert curve["lb_relative_velocity"].tolist() == pytest.approx([valid.mean()] * 2, rel=1e-12)
+    expected_stderr = valid.std(ddof=1) / math.sqrt(3)
+    assert curve["stderr"].tolist() == pytest.approx([expected_stderr] * 2, rel=1e-12)
+    assert curve["migrating"].all()
