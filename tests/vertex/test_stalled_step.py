@@ -13,23 +13,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vertex import (
-    GasPressure,
-    LineTension,
-    PlateFriction,
-    T1Settings,
-    TimeStepRule,
-    VertexModel,
-    relax,
-)
+from vertex import PlateFriction, TimeStepRule, VertexModel, relax
 from vertex.geometry import face_first_half_edges
 from vertex.integrate import DEGENERATE_FILM
 from vertex.model import MAX_PROJECTED_STEPS, STALL_CHECK_STEPS
 
 from .conftest import honeycomb
-
-TERMS = (LineTension(1.0), GasPressure(100.0))
-T1 = T1Settings(0.05, 1.5, "one")
+from .test_flow import T1, TERMS  # the line tests' foam physics: P0 = 100, epsilon 0.05
 
 
 def _foam_with_lb(max_steps: int):
