@@ -485,7 +485,7 @@ class VertexModel:
             self._plan = plan
         start, times, sampler = plan["start"], plan["times"], plan["sampler"]
         next_sample = plan["next_sample"]
-        stall_check_time = state.time
+        stall_check_time, stall_check_steps = state.time, state.steps
         while next_sample < n_samples:
             info = stepper.step(self.mesh, state.face_first, state.line_vertices)
             state.rejected_steps += info.halvings + (info.failure is not None)
@@ -496,9 +496,10 @@ class VertexModel:
             state.time += info.dt
             state.steps += 1
             if state.steps % STALL_CHECK_STEPS == 0:
-                if self._stalled(state.time - stall_check_time, float(times[-1]), info):
+                steps = state.steps - stall_check_steps  # fewer after a restored checkpoint
+                if self._stalled(state.time - stall_check_time, steps, float(times[-1]), info):
                     break
-                stall_check_time = state.time
+                stall_check_time, stall_check_steps = state.time, state.steps
             state.dt_min = min(state.dt_min, info.dt)
             state.dt_max = max(state.dt_max, info.dt)
             state.dt_sum += info.dt
@@ -679,22 +680,23 @@ class VertexModel:
             "halvings": info.halvings,
         }
 
-    def _stalled(self, advanced: float, end_time: float, info: Any) -> bool:
-        """Whether the last :data:`STALL_CHECK_STEPS` steps, which advanced the run by
-        ``advanced`` [reduced time], project more than :data:`MAX_PROJECTED_STEPS` to
-        ``end_time``; if so the run ends here as invalid, with the shortest film named."""
+    def _stalled(self, advanced: float, steps: int, end_time: float, info: Any) -> bool:
+        """Whether the last ``steps`` steps (:data:`STALL_CHECK_STEPS`, fewer after a restored
+        checkpoint), which advanced the run by ``advanced`` [reduced time], project more than
+        :data:`MAX_PROJECTED_STEPS` to ``end_time``; if so the run ends here as invalid, with the
+        shortest film named."""
         state = self.state
-        mean_dt = advanced / STALL_CHECK_STEPS
+        mean_dt = advanced / steps
         remaining = end_time - state.time
         if not remaining > 0 or (mean_dt > 0 and remaining / mean_dt <= MAX_PROJECTED_STEPS):
             return False
         lengths = self.stepper.work.edge_lengths
         film = int(np.argmin(lengths))
-        refused = [r for r in (info.t1_records or []) if getattr(r, "refused", False)]
+        refused = [r for r in info.t1_records if getattr(r, "refused", False)]
         why = f"; its T1 refused: {refused[0].reason}" if refused else ""
         self.invalid_time = state.time
         self.invalid_reason = (
-            f"the time step collapsed: the last {STALL_CHECK_STEPS} steps averaged dt = "
+            f"the time step collapsed: the last {steps} steps averaged dt = "
             f"{mean_dt:.3g}, {remaining / max(mean_dt, 1e-300):.3g} steps to the run's end (more "
             f"than {MAX_PROJECTED_STEPS:.0e}); the shortest film, {film}, is "
             f"{float(lengths[film]):.3g} sqrt(A) long{why}"
